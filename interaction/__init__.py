@@ -1,0 +1,73 @@
+"""The platform-agnostic, wrench-level interaction-control core.
+
+Laws take values and return values: ``command = law.step(state, reference, dynamics)``. They
+never touch a simulator or a link, so the same object runs in-process or across a link, on an
+arm or on a hexarotor. Layer 1 of the package: it imports numpy, scipy and pinocchio only.
+"""
+
+from interaction.admittance import CompliantReference, ExactMassSpringDamper, PointAdmittance, SpatialAdmittance
+from interaction.computed_torque import ComputedTorque
+from interaction.errors import ConfigurationError, GainError, InteractionError, ShapeError
+from interaction.force import ForceControl
+from interaction.gains import ForceGains, ImpedanceGains, MotionGains
+from interaction.hybrid import HybridMotionForce, constraint_projection
+from interaction.impedance import Formulation, PointImpedance, SpatialImpedance
+from interaction.limits import TorqueLimits, TwistLimits, WrenchLimits
+from interaction.pose_error import EulerError, GeodesicError, PoseErrorKind, SpatialSpring, make_spring
+from interaction.types import (
+    Diagnostics,
+    Fault,
+    JointDynamics,
+    JointReference,
+    JointState,
+    Limited,
+    PointReference,
+    PointState,
+    PoseReference,
+    TaskDynamics,
+    ToolState,
+    TorqueCommand,
+    WrenchCommand,
+)
+
+__all__ = [
+    "CompliantReference",
+    "ComputedTorque",
+    "ConfigurationError",
+    "Diagnostics",
+    "EulerError",
+    "ExactMassSpringDamper",
+    "Fault",
+    "ForceControl",
+    "ForceGains",
+    "Formulation",
+    "GainError",
+    "GeodesicError",
+    "HybridMotionForce",
+    "ImpedanceGains",
+    "InteractionError",
+    "JointDynamics",
+    "JointReference",
+    "JointState",
+    "Limited",
+    "MotionGains",
+    "PointAdmittance",
+    "PointImpedance",
+    "PointReference",
+    "PointState",
+    "PoseErrorKind",
+    "PoseReference",
+    "ShapeError",
+    "SpatialAdmittance",
+    "SpatialImpedance",
+    "SpatialSpring",
+    "TaskDynamics",
+    "ToolState",
+    "TorqueCommand",
+    "TorqueLimits",
+    "TwistLimits",
+    "WrenchCommand",
+    "WrenchLimits",
+    "constraint_projection",
+    "make_spring",
+]

@@ -1,0 +1,210 @@
+"""Admittance: the measured wrench drives a compliant reference Σ_t for an inner motion loop.
+
+Seed 001 ("Admittance control"): M_t z̈ + K_Dt ż + K_Pt z = h_e, with z the error between the
+desired frame Σ_d and the compliant frame Σ_t, whose pose, twist and acceleration are sent to
+the inner motion loop (which must be faster than this outer loop). Seed 000 writes the same as
+q̈_d = 𝔐⁻¹(W_ext − 𝔅 q̇ − 𝔎 q).
+
+Discretisation: exact zero-order hold. The state x = (z, ż) obeys ẋ = A x + B u with
+A = [[0, I], [−𝔐⁻¹𝔎, −𝔐⁻¹𝔅]], B = [0; 𝔐⁻¹]; with u held over a period h,
+x_{k+1} = Φ x_k + Γ u_k, Φ = e^{Ah}, Γ = ∫₀ʰ e^{As} ds B (one matrix exponential of the augmented
+system, computed once). The eigenvalues of Φ are e^{λh}: inside the unit circle for every
+period whenever the continuous system is stable (𝔐, 𝔅 ≻ 0, 𝔎 ⪰ 0), and the step response is
+exact at the sample instants. Nothing is lost to numerical damping, unlike backward Euler.
+
+On SE(3), z are the coordinates e of H_t = T_d⁻¹ T_t given by the chosen pose-error model
+(exponential coordinates by default): T_t = T_d H(e), the relative body twist is ν = E(e) ė, and
+the generalized force conjugate to e is u = E(e)ᵀ W_t, with W_t the measured wrench moved to Σ_t.
+For pure translation u = W_t and the dynamics are exactly the LTI ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+import scipy.linalg
+
+from interaction.errors import ConfigurationError, ShapeError
+from interaction.gains import ImpedanceGains
+from interaction.limits import NO_TWIST_LIMITS, TwistLimits
+from interaction.pose_error import CoordinateSpring, PoseErrorKind, make_spring
+from interaction.types import Diagnostics, Fault, Limited, PointReference, PointState, PoseReference, ToolState
+from interaction.validation import all_finite
+
+class ExactMassSpringDamper:
+    """x_{k+1} = Φ x_k + Γ u_k: the exact ZOH discretisation of 𝔐 z̈ + 𝔅 ż + 𝔎 z = u."""
+
+    def __init__(self, gains: ImpedanceGains, period: float) -> None:
+        if not (np.isfinite(period) and period > 0):
+            raise ConfigurationError(f"period must be a finite positive number of seconds, got {period}")
+        n = gains.dimension
+        augmented = np.zeros((3 * n, 3 * n))
+        augmented[:n, n : 2 * n] = np.eye(n)
+        augmented[n : 2 * n, :n] = -gains.inertia_inv @ gains.stiffness
+        augmented[n : 2 * n, n : 2 * n] = -gains.inertia_inv @ gains.damping
+        augmented[n : 2 * n, 2 * n :] = gains.inertia_inv
+        transition = scipy.linalg.expm(augmented * period)
+        self.gains = gains
+        self.period = float(period)
+        self.Phi = transition[: 2 * n, : 2 * n].copy()
+        self.Gamma = transition[: 2 * n, 2 * n :].copy()
+        self.Phi.setflags(write=False)
+        self.Gamma.setflags(write=False)
+
+    def step(self, state: np.ndarray, force: np.ndarray) -> np.ndarray:
+        """Advance (z, ż) by one period with ``force`` held."""
+        return self.Phi @ state + self.Gamma @ force
+
+    def acceleration(self, state: np.ndarray, force: np.ndarray) -> np.ndarray:
+        """z̈ = 𝔐⁻¹(u − 𝔅 ż − 𝔎 z) at ``state``."""
+        n = self.gains.dimension
+        return self.gains.inertia_inv @ (force - self.gains.damping @ state[n:] - self.gains.stiffness @ state[:n])
+
+
+@dataclass(frozen=True, slots=True)
+class CompliantReference:
+    """What an admittance step returns: the compliant reference for the inner motion loop.
+
+    Attributes:
+        reference: Σ_t as a reference (pose/twist/acceleration), in the same types the inner
+            loop takes (:class:`PoseReference` on SE(3), :class:`PointReference` in Rⁿ).
+        limited: twist limits that acted.
+        fault: why the safe action was taken, if it was.
+    """
+
+    reference: PoseReference | PointReference
+    limited: Limited = Limited.NONE
+    fault: Fault = Fault.NONE
+
+
+class _Admittance:
+    def __init__(self, gains: ImpedanceGains, period: float, limits: TwistLimits | None) -> None:
+        self.dynamics = ExactMassSpringDamper(gains, period)
+        self.limits = limits or NO_TWIST_LIMITS
+        self.diagnostics = Diagnostics()
+        self._state = np.zeros(2 * gains.dimension)
+
+    @property
+    def period(self) -> float:
+        return self.dynamics.period
+
+    @property
+    def coordinates(self) -> np.ndarray:
+        """The admittance state (z, ż) (copy)."""
+        return self._state.copy()
+
+    def reset(self) -> None:
+        """Put Σ_t back on Σ_d, at rest relative to it."""
+        self._state = np.zeros_like(self._state)
+
+    def _advance(self, force: np.ndarray | None) -> tuple[np.ndarray, Fault]:
+        n = self.dynamics.gains.dimension
+        fault = Fault.NONE
+        if force is None or not all_finite(force):
+            force, fault = np.zeros(n), Fault.INVALID_MEASUREMENT
+        self._state = self.dynamics.step(self._state, force)
+        return force, fault
+
+
+class PointAdmittance(_Admittance):
+    """Admittance in Rⁿ: ξ_t = ξ_d + z with 𝔐 z̈ + 𝔅 ż + 𝔎 z = f_ext (world frame).
+
+    Safe action: a non-finite force is replaced by zero for that tick (Σ_t relaxes towards Σ_d
+    with the designed dynamics, as if the contact were released), flagged and counted.
+    """
+
+    def __init__(self, gains: ImpedanceGains, *, period: float, limits: TwistLimits | None = None) -> None:
+        super().__init__(gains, period, limits)
+
+    def step(self, state: PointState, reference: PointReference) -> CompliantReference:
+        """Advance Σ_t by one period under the measured external force."""
+        n = self.dynamics.gains.dimension
+        if state.force_ext_world.shape != (n,):
+            raise ShapeError(f"force_ext_world must have shape ({n},), got {state.force_ext_world.shape}")
+        force, fault = self._advance(state.force_ext_world)
+        velocity, limited = self.limits.apply(self._state[n:])
+        self._state[n:] = velocity
+        accel = self.dynamics.acceleration(self._state, force)
+        self.diagnostics.record(limited, fault)
+        return CompliantReference(
+            PointReference(reference.position_world + self._state[:n], reference.velocity_world + velocity, reference.accel_world + accel),
+            limited,
+            fault,
+        )
+
+
+class SpatialAdmittance(_Admittance):
+    """Admittance on SE(3): a compliant frame Σ_t = T_d H(e) driven by the measured tool wrench.
+
+    Safe action as :class:`PointAdmittance`: a non-finite wrench or pose is replaced by a zero
+    wrench for that tick, flagged and counted.
+    """
+
+    def __init__(
+        self,
+        gains: ImpedanceGains,
+        *,
+        period: float,
+        pose_error: PoseErrorKind | str = PoseErrorKind.GEODESIC,
+        limits: TwistLimits | None = None,
+    ) -> None:
+        if gains.dimension != 6:
+            raise ShapeError(f"SpatialAdmittance needs 6-D gains, got {gains.dimension}-D")
+        spring = make_spring(pose_error, gains.stiffness)
+        if not hasattr(spring, "velocity_map"):
+            raise ConfigurationError(f"the {PoseErrorKind(pose_error).value} pose error has no coordinates to integrate; use geodesic or euler")
+        super().__init__(gains, period, limits)
+        self.spring: CoordinateSpring = spring  # type: ignore[assignment]
+        self._H_desired_compliant = pin.SE3.Identity()
+        self._velocity_map = self.spring.velocity_map(np.zeros(6))
+
+    def reset(self) -> None:
+        """Put Σ_t back on Σ_d, at rest relative to it."""
+        super().reset()
+        self._H_desired_compliant = pin.SE3.Identity()
+        self._velocity_map = self.spring.velocity_map(np.zeros(6))
+
+    @property
+    def H_desired_compliant(self) -> pin.SE3:
+        """Σ_t in Σ_d after the last step."""
+        return self._H_desired_compliant.copy()
+
+    def step(self, state: ToolState, reference: PoseReference) -> CompliantReference:
+        """Advance Σ_t by one period under the wrench measured at the tool.
+
+        The wrench (about the tool origin, tool frame) is moved to Σ_t before it drives the
+        coordinates, so an inner-loop tracking error does not bias the admittance. The relative
+        acceleration is ν̇ = E ë + Ė ė, with Ė taken as the change of E over the step (first
+        order in h; the term itself is second order in ė).
+        """
+        wrench_compliant = self._wrench_in_compliant_frame(state, reference)
+        E_before = self._velocity_map
+        force, fault = self._advance(None if wrench_compliant is None else E_before.T @ wrench_compliant)
+        coordinates, rate = self._state[:6], self._state[6:]
+        E = self.spring.velocity_map(coordinates)
+        twist_relative, limited = self.limits.apply(E @ rate)
+        if limited:
+            rate = np.linalg.solve(E, twist_relative)
+            self._state[6:] = rate
+        accel_relative = E @ self.dynamics.acceleration(self._state, force) + ((E - E_before) / self.period) @ rate
+        self._velocity_map = E
+        H = self.spring.pose(coordinates)
+        self._H_desired_compliant = H
+        self.diagnostics.record(limited, fault)
+        if reference.is_static:
+            compliant = PoseReference(reference.T_world_desired * H, twist_relative, accel_relative)
+        else:
+            twist_desired_here = H.actInv(pin.Motion(reference.twist_desired))
+            accel_desired_here = H.actInv(pin.Motion(reference.accel_desired)) - pin.Motion(twist_relative).cross(twist_desired_here)
+            compliant = PoseReference(reference.T_world_desired * H, twist_desired_here.vector + twist_relative, accel_desired_here.vector + accel_relative)
+        return CompliantReference(compliant, limited, fault)
+
+    def _wrench_in_compliant_frame(self, state: ToolState, reference: PoseReference) -> np.ndarray | None:
+        T = state.T_world_tool
+        if not all_finite(state.wrench_ext_tool, T.homogeneous.ravel()):
+            return None
+        T_world_compliant = reference.T_world_desired * self._H_desired_compliant
+        H_compliant_tool = T_world_compliant.actInv(T)
+        return H_compliant_tool.act(pin.Force(state.wrench_ext_tool)).vector

@@ -1,0 +1,118 @@
+"""Hybrid motion–force control with Pfaffian constraints (seed 002, eq. (11.61)).
+
+k natural constraints on the tool's body twist, A V = 0 (A ∈ R^{k×6}, tool frame), e.g. the
+chalkboard eraser: ω_x = ω_y = v_z = 0. With the task-space inertia Λ,
+
+    P = I − Aᵀ (A Λ⁻¹ Aᵀ)⁻¹ A Λ⁻¹                              (rank 6 − k)
+
+projects wrenches onto those that move the tool tangent to the constraints; I − P onto those
+the constraint absorbs. The law (seed 002 eq. (11.61), body frame):
+
+    W = P Λ (d/dt(Ad_{X⁻¹X_d} V_d) + K_p X_e + K_i ∫X_e + K_d V_e)
+      + (I − P)(F_d + K_fp F_e + K_fi ∫F_e)
+      + μ + γ,
+
+with X_e = log(X⁻¹ X_d) and V_e = Ad_{X⁻¹X_d} V_d − V. Properties (tested): P² = P, P Aᵀλ = 0
+for every λ, and motion and force wrenches are Λ⁻¹-orthogonal: (P w₁)ᵀ Λ⁻¹ (I − P) w₂ = 0.
+Safe action: hold the last command (see :mod:`interaction.safe_output`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from interaction.errors import ShapeError
+from interaction.force import ForcePI
+from interaction.gains import ForceGains, MotionGains
+from interaction.limits import NO_WRENCH_LIMITS, WrenchLimits
+from interaction.safe_output import SafeOutput
+from interaction.spatial import twist_cross
+from interaction.types import Diagnostics, Fault, PoseReference, TaskDynamics, ToolState, WrenchCommand
+from interaction.validation import all_finite
+
+
+def constraint_projection(constraint: np.ndarray, inertia: np.ndarray) -> np.ndarray:
+    """P = I − Aᵀ (A Λ⁻¹ Aᵀ)⁻¹ A Λ⁻¹ (seed 002).
+
+    Args:
+        constraint: A, k×6 with full row rank, acting on body twists in the tool frame.
+        inertia: Λ, 6×6 symmetric positive definite, at the tool frame.
+    """
+    if constraint.ndim != 2 or constraint.shape[1] != inertia.shape[0]:
+        raise ShapeError(f"constraint must be k×{inertia.shape[0]}, got {constraint.shape}")
+    inertia_inv_At = np.linalg.solve(inertia, constraint.T)
+    gram = constraint @ inertia_inv_At
+    return np.eye(inertia.shape[0]) - constraint.T @ np.linalg.solve(gram, inertia_inv_At.T)
+
+
+class HybridMotionForce:
+    """Seed 002 eq. (11.61) on SE(3): motion in range(P), force in range(I − P).
+
+    Args:
+        constraint: A, the natural constraints A V = 0 on the tool's body twist (k×6).
+        motion_gains: K_p, K_i, K_d on the pose error, 6-D [1/s², 1/s³, 1/s].
+        force_gains: K_fp, K_fi (K_damp unused: damping is the motion loop's), 6-D.
+        period: control period h [s].
+        limits: output limits.
+    """
+
+    def __init__(
+        self,
+        constraint: np.ndarray,
+        *,
+        motion_gains: MotionGains,
+        force_gains: ForceGains,
+        period: float,
+        limits: WrenchLimits | None = None,
+    ) -> None:
+        if motion_gains.dimension != 6 or force_gains.dimension != 6:
+            raise ShapeError("HybridMotionForce needs 6-D motion and force gains")
+        self.constraint = np.array(constraint, dtype=float)
+        if self.constraint.ndim != 2 or self.constraint.shape[1] != 6 or np.linalg.matrix_rank(self.constraint) != self.constraint.shape[0]:
+            raise ShapeError(f"constraint must be k×6 with full row rank, got {self.constraint.shape}")
+        self.motion_gains = motion_gains
+        self.period = float(period)
+        self._force = ForcePI(force_gains, period)
+        self._pose_integral = np.zeros(6)
+        self._output = SafeOutput(6, limits or NO_WRENCH_LIMITS, WrenchCommand)
+
+    @property
+    def diagnostics(self) -> Diagnostics:
+        return self._output.diagnostics
+
+    def step(self, state: ToolState, reference: PoseReference, wrench_desired: np.ndarray, dynamics: TaskDynamics) -> WrenchCommand:
+        """One tick.
+
+        Args:
+            state: measured tool pose, twist and external wrench W_ext (tool frame).
+            reference: desired pose, twist and acceleration of the tool (only the components
+                in range(P) are tracked).
+            wrench_desired: F_d, wrench the tool should exert on the environment (tool frame).
+            dynamics: Λ, μ, γ at the tool frame.
+        """
+        T, twist = state.T_world_tool, state.twist_tool
+        if not all_finite(twist, state.wrench_ext_tool, wrench_desired, T.homogeneous.ravel()):
+            return self._output.hold(Fault.INVALID_MEASUREMENT)
+        G = T.actInv(reference.T_world_desired)  # X⁻¹ X_d
+        Ad_G = G.action
+        twist_desired_tool = Ad_G @ reference.twist_desired
+        pose_error = pin.log6(G).vector  # X_e
+        twist_error = twist_desired_tool - twist  # V_e
+        accel_feedforward = Ad_G @ reference.accel_desired - twist_cross(twist, twist_desired_tool)
+        gains = self.motion_gains
+        motion_accel = accel_feedforward + gains.proportional @ pose_error + gains.integral @ self._pose_integral + gains.derivative @ twist_error
+        projection = constraint_projection(self.constraint, dynamics.inertia)
+        wrench_error = wrench_desired + state.wrench_ext_tool
+        wrench = (
+            projection @ (dynamics.inertia @ motion_accel)
+            + (np.eye(6) - projection) @ self._force.term(wrench_desired, wrench_error)
+            + dynamics.bias_wrench
+            + dynamics.gravity_wrench
+        )
+        command = self._output.finish(wrench, twist)
+        if command.fault is Fault.NONE and not command.limited:
+            self._force.integrate(wrench_error)
+            limit = gains.integral_limit
+            self._pose_integral = np.clip(self._pose_integral + pose_error * self.period, -limit, limit)
+        return command

@@ -1,0 +1,217 @@
+"""Impedance control with task-space dynamics compensation (seed 000), in Rⁿ and on SE(3).
+
+The platform supplies the task-space dynamics Λ V̇ + μ + γ = W_act + W_ext at the interaction
+frame (:class:`~interaction.types.TaskDynamics`); the law returns the actuator wrench W_act that
+renders the desired impedance 𝔐 q̈ + 𝔅 q̇ + 𝔎 q = W_ext (seed 000). Four formulations:
+
+``TASK_DYNAMICS`` (full compensation, seed 000 main law; seed 001 eq. (8)–(9))
+    q̈* = 𝔐⁻¹(W_ext − 𝔅 q̇ − 𝔎 q),   W_act = Λ (a_ff + q̈*) + μ + γ − W_ext.
+    Seed 000 writes Λ V̇ − 𝔐 q̈ with measured accelerations; solving its closed loop for the
+    acceleration gives this form, which needs the F/T wrench W_ext instead of an acceleration.
+``JOINT_DYNAMICS`` (seed 000, alternative 1)
+    W_act = Λ V̇ + μ + γ − (𝔐 q̈ + 𝔅 q̇ + 𝔎 q) with the *measured* V̇ and q̈ = V̇ − a_ff: the
+    joint-dynamics compensation M θ̈ + c + g − Jᵀ(…) seen at the tool (Jᵀ maps one to the other
+    for a square, regular J). Sampled, it feeds back the last measured acceleration: the loop
+    a_k = (I − Λ⁻¹𝔐) a_{k−1} + … is stable only for 0 < Λ⁻¹𝔐 < 2I.
+``NO_ACCELERATION`` (seed 000, alternative 2)
+    W_act = Λ a_ff + μ + γ − (𝔅 q̇ + 𝔎 q): no acceleration or wrench feedback, so the plant's
+    own inertia Λ stays apparent: Λ q̈ + 𝔅 q̇ + 𝔎 q = W_ext. (Λ a_ff is the feed-forward of the
+    reference's acceleration, zero for regulation.)
+``GRAVITY_ONLY`` (seed 000, alternative 3 = seed 001's compliance control, eq. (4))
+    W_act = γ − (𝔅 q̇ + 𝔎 q): PD plus gravity compensation. At rest, 𝔎 q = W_ext, so against an
+    environment spring the contact wrench is (I + K_env 𝔎⁻¹)⁻¹ K_env dx_rd (seed 001).
+
+All laws end in :class:`~interaction.safe_output.SafeOutput`: limits, and on a non-finite
+measurement or result the safe action of holding the last valid command (counted).
+"""
+
+from __future__ import annotations
+
+import enum
+
+import numpy as np
+import pinocchio as pin
+
+from interaction.errors import ConfigurationError, ShapeError
+from interaction.gains import ImpedanceGains
+from interaction.limits import NO_WRENCH_LIMITS, WrenchLimits
+from interaction.pose_error import PoseErrorKind, Spring, make_spring
+from interaction.safe_output import SafeOutput
+from interaction.types import (
+    Diagnostics,
+    Fault,
+    PointReference,
+    PointState,
+    PoseReference,
+    TaskDynamics,
+    ToolState,
+    WrenchCommand,
+)
+from interaction.validation import all_finite
+
+_ZERO6 = np.zeros(6)
+_ZERO6.setflags(write=False)
+
+
+class Formulation(enum.Enum):
+    """Seed 000's four impedance formulations (see the module docstring)."""
+
+    TASK_DYNAMICS = "task-dynamics"
+    JOINT_DYNAMICS = "joint-dynamics"
+    NO_ACCELERATION = "no-acceleration"
+    GRAVITY_ONLY = "gravity-only"
+
+
+def impedance_wrench(
+    formulation: Formulation,
+    gains: ImpedanceGains,
+    dynamics: TaskDynamics,
+    *,
+    restoring_wrench: np.ndarray,
+    error_rate: np.ndarray,
+    accel_feedforward: np.ndarray,
+    wrench_ext: np.ndarray,
+    accel_measured: np.ndarray | None,
+) -> np.ndarray:
+    """The actuator wrench of one formulation, all vectors in the interaction frame.
+
+    Args:
+        formulation: which of seed 000's laws.
+        gains: 𝔐, 𝔅 (and 𝔎, already inside ``restoring_wrench``).
+        dynamics: Λ, μ, γ of the plant at the interaction frame.
+        restoring_wrench: the spring's wrench on the tool, −𝔎 q for small errors.
+        error_rate: q̇ (the relative twist Ṽ on SE(3)).
+        accel_feedforward: a_ff, the acceleration the plant has when q̈ = 0.
+        wrench_ext: measured W_ext.
+        accel_measured: measured V̇ (JOINT_DYNAMICS only).
+    """
+    behaviour = restoring_wrench - gains.damping @ error_rate
+    if formulation is Formulation.TASK_DYNAMICS:
+        accel = accel_feedforward + gains.inertia_inv @ (wrench_ext + behaviour)
+        return dynamics.inertia @ accel + dynamics.bias_wrench + dynamics.gravity_wrench - wrench_ext
+    if formulation is Formulation.JOINT_DYNAMICS:
+        return (
+            dynamics.inertia @ accel_measured
+            + dynamics.bias_wrench
+            + dynamics.gravity_wrench
+            - gains.inertia @ (accel_measured - accel_feedforward)
+            + behaviour
+        )
+    if formulation is Formulation.NO_ACCELERATION:
+        return dynamics.inertia @ accel_feedforward + dynamics.bias_wrench + dynamics.gravity_wrench + behaviour
+    return dynamics.gravity_wrench + behaviour
+
+
+class _Impedance:
+    def __init__(self, gains: ImpedanceGains, formulation: Formulation | str, limits: WrenchLimits | None, dimension: int) -> None:
+        if gains.dimension != dimension:
+            raise ShapeError(f"{type(self).__name__} needs {dimension}-D gains, got {gains.dimension}-D")
+        self.gains = gains
+        self.formulation = Formulation(formulation)
+        self._output = SafeOutput(dimension, limits or NO_WRENCH_LIMITS, WrenchCommand)
+
+    @property
+    def diagnostics(self) -> Diagnostics:
+        """Counts of steps, safe actions and limits acted."""
+        return self._output.diagnostics
+
+    def _check_dynamics(self, dynamics: TaskDynamics) -> None:
+        n = self.gains.dimension
+        if dynamics.inertia.shape != (n, n):
+            raise ShapeError(f"dynamics must be {n}-D to match the gains, got inertia of shape {dynamics.inertia.shape}")
+
+    def _accel_measured(self, accel: np.ndarray | None) -> np.ndarray | None:
+        if self.formulation is Formulation.JOINT_DYNAMICS and accel is None:
+            raise ConfigurationError("the joint-dynamics formulation feeds back the measured acceleration: the state must carry it")
+        return accel
+
+
+class PointImpedance(_Impedance):
+    """Seed 000's point-mass impedance in Rⁿ with task-space compensation: q = ξ − ξ_d.
+
+    ``step`` returns the actuator force in the world frame.
+    """
+
+    def __init__(
+        self,
+        gains: ImpedanceGains,
+        *,
+        formulation: Formulation | str = Formulation.TASK_DYNAMICS,
+        limits: WrenchLimits | None = None,
+    ) -> None:
+        super().__init__(gains, formulation, limits, gains.dimension)
+
+    def step(self, state: PointState, reference: PointReference, dynamics: TaskDynamics) -> WrenchCommand:
+        """One tick: measured state, desired trajectory and plant dynamics in, force out."""
+        self._check_dynamics(dynamics)
+        accel_measured = self._accel_measured(state.accel_world)
+        vectors = [state.position_world, state.velocity_world, state.force_ext_world, dynamics.bias_wrench, dynamics.gravity_wrench]
+        if accel_measured is not None:
+            vectors.append(accel_measured)
+        if not all_finite(*vectors):
+            return self._output.hold(Fault.INVALID_MEASUREMENT)
+        error = state.position_world - reference.position_world
+        force = impedance_wrench(
+            self.formulation,
+            self.gains,
+            dynamics,
+            restoring_wrench=-(self.gains.stiffness @ error),
+            error_rate=state.velocity_world - reference.velocity_world,
+            accel_feedforward=reference.accel_world,
+            wrench_ext=state.force_ext_world,
+            accel_measured=accel_measured,
+        )
+        return self._output.finish(force, state.velocity_world)
+
+
+class SpatialImpedance(_Impedance):
+    """6-D impedance on SE(3), geometrically consistent (seed 000, "Desired impedance in 6D").
+
+    With H = T_d⁻¹ T (tool in Σ_d), G = H⁻¹ and V_d' = Ad_G V_d the desired twist in the tool
+    frame, the error rate is Ṽ = V − V_d' and the feed-forward acceleration is
+    a_ff = Ad_G V̇_d − ad_V V_d' (the tool's V̇ when Ṽ̇ = 0). The spring is the chosen pose-error
+    model's restoring wrench; inertia and damping act on Ṽ̇ and Ṽ in the tool frame. The law is
+    left-invariant: moving the world frame changes nothing. ``step`` returns the actuator wrench
+    about the tool origin, in the tool frame.
+    """
+
+    def __init__(
+        self,
+        gains: ImpedanceGains,
+        *,
+        formulation: Formulation | str = Formulation.TASK_DYNAMICS,
+        pose_error: PoseErrorKind | str = PoseErrorKind.GEODESIC,
+        limits: WrenchLimits | None = None,
+    ) -> None:
+        super().__init__(gains, formulation, limits, 6)
+        self.spring: Spring = make_spring(pose_error, gains.stiffness)
+
+    def step(self, state: ToolState, reference: PoseReference, dynamics: TaskDynamics) -> WrenchCommand:
+        """One tick: measured tool state, desired pose/twist/acceleration, task dynamics in."""
+        self._check_dynamics(dynamics)
+        accel_measured = self._accel_measured(state.accel_tool)
+        T = state.T_world_tool
+        twist = state.twist_tool
+        vectors = [twist, state.wrench_ext_tool, T.homogeneous.ravel(), dynamics.bias_wrench, dynamics.gravity_wrench]
+        if accel_measured is not None:
+            vectors.append(accel_measured)
+        if not all_finite(*vectors):
+            return self._output.hold(Fault.INVALID_MEASUREMENT)
+        H = reference.T_world_desired.actInv(T)
+        if reference.is_static:
+            error_rate, accel_feedforward = twist, _ZERO6
+        else:
+            twist_desired_tool = H.actInv(pin.Motion(reference.twist_desired))  # Ad_G V_d, G = H⁻¹
+            error_rate = twist - twist_desired_tool.vector
+            accel_feedforward = (H.actInv(pin.Motion(reference.accel_desired)) - pin.Motion(twist).cross(twist_desired_tool)).vector
+        wrench = impedance_wrench(
+            self.formulation,
+            self.gains,
+            dynamics,
+            restoring_wrench=self.spring.restoring_wrench(H),
+            error_rate=error_rate,
+            accel_feedforward=accel_feedforward,
+            wrench_ext=state.wrench_ext_tool,
+            accel_measured=accel_measured,
+        )
+        return self._output.finish(wrench, twist)

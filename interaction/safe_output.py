@@ -1,0 +1,55 @@
+"""The step every law ends with: finiteness check, output limits, hold-on-fault, counters.
+
+Safe action (the same for every law that ends here): when a measurement is not finite, or the
+law's own result is not, the last valid command is returned again (zero before the first one),
+with ``fault`` set on the command and the event counted in :attr:`SafeOutput.diagnostics`.
+The caller (platform or link) decides when a run of faults becomes a failsafe.
+"""
+
+from __future__ import annotations
+
+from typing import Generic, Protocol, TypeVar
+
+import numpy as np
+
+from interaction.types import Diagnostics, Fault, Limited, TorqueCommand, WrenchCommand
+from interaction.validation import all_finite
+
+Command = TypeVar("Command", WrenchCommand, TorqueCommand)
+
+
+class OutputLimits(Protocol):
+    def apply(self, value: np.ndarray, rate: np.ndarray) -> tuple[np.ndarray, Limited]:
+        """Return the limited output and the limits that acted."""
+        ...
+
+
+class SafeOutput(Generic[Command]):
+    """Finishes a law's tick for an output of fixed dimension (see the module docstring)."""
+
+    def __init__(self, dimension: int, limits: OutputLimits, command_type: type[Command]) -> None:
+        self.limits = limits
+        self.diagnostics = Diagnostics()
+        self._command_type = command_type
+        self._last = np.zeros(dimension)
+        self._last.setflags(write=False)
+
+    def hold(self, fault: Fault) -> Command:
+        """The safe action: repeat the last valid output."""
+        self.diagnostics.record(Limited.NONE, fault)
+        return self._command_type(self._last, Limited.NONE, fault)
+
+    def finish(self, value: np.ndarray, rate: np.ndarray) -> Command:
+        """Limit a freshly computed output (``rate``: the twist or joint velocity it acts on)."""
+        if not all_finite(value):
+            return self.hold(Fault.NONFINITE_RESULT)
+        value, limited = self.limits.apply(value, rate)
+        value.setflags(write=False)
+        self._last = value
+        self.diagnostics.record(limited, Fault.NONE)
+        return self._command_type(value, limited, Fault.NONE)
+
+    def reset(self) -> None:
+        """Forget the held output (e.g. when a controller restarts on a new plant)."""
+        self._last = np.zeros_like(self._last)
+        self._last.setflags(write=False)

@@ -1,0 +1,43 @@
+"""Spatial-vector algebra in this package's ordering: twists V = (v, ω), wrenches W = (f, τ).
+
+Pinocchio orders its ``Motion`` and ``Force`` the same way, so ``pin.SE3.action`` is the twist
+adjoint Ad_T used here. These helpers take and return plain arrays.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for 3-vectors (np.cross costs several µs on tiny arrays)."""
+    return np.array(
+        (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+    )
+
+
+def twist_cross(twist_a: np.ndarray, twist_b: np.ndarray) -> np.ndarray:
+    """ad_{V_a} V_b = (ω_a × v_b + v_a × ω_b, ω_a × ω_b), both twists in the same frame."""
+    return pin.Motion(twist_a).cross(pin.Motion(twist_b)).vector
+
+
+def twist_cross_wrench(twist: np.ndarray, wrench: np.ndarray) -> np.ndarray:
+    """-ad_Vᵀ W = (ω × f, v × f + ω × τ): the dual cross product, both in the same frame."""
+    return pin.Motion(twist).cross(pin.Force(wrench)).vector
+
+
+def ad_matrix(twist: np.ndarray) -> np.ndarray:
+    """The 6×6 matrix ad_V with ad_V X = twist_cross(V, X)."""
+    v, w = twist[:3], twist[3:]
+    out = np.zeros((6, 6))
+    out[:3, :3] = out[3:, 3:] = pin.skew(w)
+    out[:3, 3:] = pin.skew(v)
+    return out
+
+
+def vee_antisymmetric(matrix: np.ndarray) -> np.ndarray:
+    """vee(as(A)): the vector of the antisymmetric part as(A) = (A − Aᵀ)/2 (seed 003's "as")."""
+    return 0.5 * np.array(
+        (matrix[2, 1] - matrix[1, 2], matrix[0, 2] - matrix[2, 0], matrix[1, 0] - matrix[0, 1])
+    )

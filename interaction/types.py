@@ -1,0 +1,278 @@
+"""Values that cross the core's boundary: measured state, references, task dynamics, commands.
+
+Frames and points are in the names. "tool" is the interaction frame (where the F/T sensor's
+wrench is reported and the behaviour is rendered); "world" is z-up. Twists are (v, ω) and
+wrenches (f, τ), linear part first (Pinocchio's order). A body twist of the tool is the tool's
+velocity relative to the world, expressed in the tool frame; a wrench "about the tool origin,
+in the tool frame" is what ``wrench_*_tool`` means.
+
+Shapes are checked when a value is built (a wrong shape is a programming error and raises
+:class:`~interaction.errors.ShapeError`); NaN and Inf are not: they are run-time data, and each
+law answers them with its documented safe action.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+
+from interaction.errors import ShapeError
+
+_ZERO6 = np.zeros(6)
+_ZERO6.setflags(write=False)
+
+
+def _check_shape(name: str, array: np.ndarray, shape: tuple[int, ...]) -> None:
+    if not isinstance(array, np.ndarray) or array.shape != shape:
+        got = array.shape if isinstance(array, np.ndarray) else type(array).__name__
+        raise ShapeError(f"{name} must be a numpy array of shape {shape}, got {got}")
+
+
+@dataclass(frozen=True, slots=True)
+class ToolState:
+    """Measured state of the interaction (tool) frame of a rigid body or manipulator.
+
+    Attributes:
+        T_world_tool: pose of the tool frame in the world frame.
+        twist_tool: body twist (v, ω) of the tool w.r.t. the world, in the tool frame [m/s, rad/s].
+        wrench_ext_tool: wrench (f, τ) the environment exerts on the tool, about the tool origin,
+            in the tool frame [N, N·m] (an F/T sensor reading, sign flipped if the sensor reports
+            the wrench the tool exerts).
+        accel_tool: body acceleration d(twist_tool)/dt in the tool frame [m/s², rad/s²]; only the
+            joint-dynamics (measured acceleration) impedance formulation reads it.
+    """
+
+    T_world_tool: pin.SE3
+    twist_tool: np.ndarray
+    wrench_ext_tool: np.ndarray
+    accel_tool: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.T_world_tool, pin.SE3):
+            raise ShapeError(f"T_world_tool must be a pinocchio.SE3, got {type(self.T_world_tool).__name__}")
+        _check_shape("twist_tool", self.twist_tool, (6,))
+        _check_shape("wrench_ext_tool", self.wrench_ext_tool, (6,))
+        if self.accel_tool is not None:
+            _check_shape("accel_tool", self.accel_tool, (6,))
+
+
+@dataclass(frozen=True, slots=True)
+class PoseReference:
+    """Desired motion of the tool frame.
+
+    Attributes:
+        T_world_desired: desired pose Σ_d in the world frame.
+        twist_desired: body twist of Σ_d w.r.t. the world, in Σ_d [m/s, rad/s].
+        accel_desired: d(twist_desired)/dt, in Σ_d [m/s², rad/s²].
+    """
+
+    T_world_desired: pin.SE3
+    twist_desired: np.ndarray = field(default_factory=lambda: _ZERO6)
+    accel_desired: np.ndarray = field(default_factory=lambda: _ZERO6)
+    is_static: bool = field(init=False, repr=False, compare=False)
+    """True when Σ_d is at rest (twist and acceleration zero): laws skip the moving-frame terms."""
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.T_world_desired, pin.SE3):
+            raise ShapeError(f"T_world_desired must be a pinocchio.SE3, got {type(self.T_world_desired).__name__}")
+        _check_shape("twist_desired", self.twist_desired, (6,))
+        _check_shape("accel_desired", self.accel_desired, (6,))
+        static = (self.twist_desired is _ZERO6 or not self.twist_desired.any()) and (self.accel_desired is _ZERO6 or not self.accel_desired.any())
+        object.__setattr__(self, "is_static", static)
+
+
+@dataclass(frozen=True, slots=True)
+class PointState:
+    """Measured state of a point in Rⁿ (seed 000's point mass), all in the world frame.
+
+    Attributes:
+        position_world: ξ [m].
+        velocity_world: ξ̇ [m/s].
+        force_ext_world: force the environment exerts on the point [N].
+        accel_world: ξ̈ [m/s²] (read by the measured-acceleration formulation only).
+    """
+
+    position_world: np.ndarray
+    velocity_world: np.ndarray
+    force_ext_world: np.ndarray
+    accel_world: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        shape = np.shape(self.position_world)
+        _check_shape("position_world", self.position_world, shape)
+        _check_shape("velocity_world", self.velocity_world, shape)
+        _check_shape("force_ext_world", self.force_ext_world, shape)
+        if self.accel_world is not None:
+            _check_shape("accel_world", self.accel_world, shape)
+
+
+@dataclass(frozen=True, slots=True)
+class PointReference:
+    """Desired trajectory ξ_d(t) of a point in Rⁿ, world frame [m, m/s, m/s²]."""
+
+    position_world: np.ndarray
+    velocity_world: np.ndarray
+    accel_world: np.ndarray
+
+    def __post_init__(self) -> None:
+        shape = np.shape(self.position_world)
+        _check_shape("position_world", self.position_world, shape)
+        _check_shape("velocity_world", self.velocity_world, shape)
+        _check_shape("accel_world", self.accel_world, shape)
+
+
+@dataclass(frozen=True, slots=True)
+class TaskDynamics:
+    """Task-space dynamics at the interaction frame, as supplied by a platform (seed 000).
+
+    The plant obeys Λ V̇ + μ + γ = W_act + W_ext, with V the body twist at the interaction frame,
+    W_act the actuator wrench and W_ext the environment's wrench, all in that frame:
+
+    Attributes:
+        inertia: Λ, symmetric positive definite [kg, kg·m, kg·m²].
+        bias_wrench: μ = η(q, V) V, Coriolis and centrifugal wrench [N, N·m].
+        gravity_wrench: γ, the wrench gravity demands of the actuators to hold still [N, N·m].
+    """
+
+    inertia: np.ndarray
+    bias_wrench: np.ndarray
+    gravity_wrench: np.ndarray
+
+    def __post_init__(self) -> None:
+        n = np.shape(self.bias_wrench)[0] if np.ndim(self.bias_wrench) == 1 else -1
+        _check_shape("bias_wrench", self.bias_wrench, (n,))
+        _check_shape("gravity_wrench", self.gravity_wrench, (n,))
+        _check_shape("inertia", self.inertia, (n, n))
+
+    @classmethod
+    def free(cls, inertia: np.ndarray) -> "TaskDynamics":
+        """A plant with inertia Λ and no bias or gravity (a point mass or body in free space)."""
+        n = inertia.shape[0]
+        return cls(inertia, np.zeros(n), np.zeros(n))
+
+
+class Limited(enum.Flag):
+    """Which output limit acted on a command."""
+
+    NONE = 0
+    FORCE = enum.auto()
+    TORQUE = enum.auto()
+    POWER = enum.auto()
+    LINEAR_SPEED = enum.auto()
+    ANGULAR_SPEED = enum.auto()
+
+
+class Fault(enum.Enum):
+    """Why a law fell back to its safe action this tick (``NONE`` when it did not)."""
+
+    NONE = "none"
+    INVALID_MEASUREMENT = "invalid-measurement"
+    NONFINITE_RESULT = "nonfinite-result"
+
+
+class WrenchCommand(NamedTuple):
+    """A wrench for the platform to realise (an immutable record; a NamedTuple for speed).
+
+    Attributes:
+        wrench: the actuator wrench, in the law's interaction frame (tool frame for the SE(3)
+            laws, about the tool origin; world frame for the point laws) [N, N·m].
+        limited: the output limits that acted.
+        fault: why the safe action was taken, if it was.
+    """
+
+    wrench: np.ndarray
+    limited: Limited = Limited.NONE
+    fault: Fault = Fault.NONE
+
+
+class TorqueCommand(NamedTuple):
+    """Joint torques for the platform to apply (an immutable record).
+
+    Attributes:
+        torque: one entry per joint [N·m or N].
+        limited: the output limits that acted.
+        fault: why the safe action was taken, if it was.
+    """
+
+    torque: np.ndarray
+    limited: Limited = Limited.NONE
+    fault: Fault = Fault.NONE
+
+
+@dataclass(frozen=True, slots=True)
+class JointState:
+    """Measured joint positions [rad] and velocities [rad/s]."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+
+    def __post_init__(self) -> None:
+        shape = np.shape(self.position)
+        _check_shape("position", self.position, shape)
+        _check_shape("velocity", self.velocity, shape)
+
+
+@dataclass(frozen=True, slots=True)
+class JointReference:
+    """Desired joint trajectory q_d, q̇_d, q̈_d [rad, rad/s, rad/s²]."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    accel: np.ndarray
+
+    def __post_init__(self) -> None:
+        shape = np.shape(self.position)
+        _check_shape("position", self.position, shape)
+        _check_shape("velocity", self.velocity, shape)
+        _check_shape("accel", self.accel, shape)
+
+
+@dataclass(frozen=True, slots=True)
+class JointDynamics:
+    """A model of M(q) q̈ + c(q, q̇) + g(q) = τ (seed 003 eq. (7.1)), as a platform computes it.
+
+    Attributes:
+        mass_matrix: M(q) [kg·m²].
+        bias_torque: c(q, q̇) = C(q, q̇) q̇ + F(q, q̇), Coriolis, centrifugal and friction [N·m].
+        gravity_torque: g(q) [N·m].
+    """
+
+    mass_matrix: np.ndarray
+    bias_torque: np.ndarray
+    gravity_torque: np.ndarray
+
+    def __post_init__(self) -> None:
+        n = np.shape(self.bias_torque)[0] if np.ndim(self.bias_torque) == 1 else -1
+        _check_shape("bias_torque", self.bias_torque, (n,))
+        _check_shape("gravity_torque", self.gravity_torque, (n,))
+        _check_shape("mass_matrix", self.mass_matrix, (n, n))
+
+
+@dataclass(slots=True)
+class Diagnostics:
+    """Counters a law keeps while it runs: how often each safe action and limit acted."""
+
+    steps: int = 0
+    invalid_measurements: int = 0
+    nonfinite_results: int = 0
+    limited_steps: int = 0
+    counts_by_limit: dict[str, int] = field(default_factory=dict)
+
+    def record(self, limited: Limited, fault: Fault) -> None:
+        """Count one step's outcome."""
+        self.steps += 1
+        if fault is Fault.NONE and limited is Limited.NONE:
+            return
+        if fault is Fault.INVALID_MEASUREMENT:
+            self.invalid_measurements += 1
+        elif fault is Fault.NONFINITE_RESULT:
+            self.nonfinite_results += 1
+        if limited:
+            self.limited_steps += 1
+            for flag in Limited:
+                if flag and flag in limited:
+                    self.counts_by_limit[flag.name.lower()] = self.counts_by_limit.get(flag.name.lower(), 0) + 1

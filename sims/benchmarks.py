@@ -1,0 +1,84 @@
+"""Benchmarks behind ``interact bench``: per-call wall time of the control hot paths.
+
+Each benchmark times single calls with ``perf_counter_ns`` after a warm-up and reports the
+median and 99th percentile in µs. The machine is shared and noisy: compare ratios measured in
+one run rather than absolute numbers across runs.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from interaction import ImpedanceGains, PoseReference, SpatialAdmittance, SpatialImpedance, ToolState
+
+
+@dataclass(frozen=True)
+class BenchResult:
+    median_us: float
+    p99_us: float
+    n: int
+
+
+def time_calls(call: Callable[[], object], n: int = 20000, warmup: int = 2000) -> BenchResult:
+    """Time ``n`` single calls of ``call`` (after ``warmup`` untimed ones)."""
+    for _ in range(warmup):
+        call()
+    samples = np.empty(n)
+    clock = time.perf_counter_ns
+    for i in range(n):
+        start = clock()
+        call()
+        samples[i] = clock() - start
+    return BenchResult(float(np.median(samples)) / 1e3, float(np.percentile(samples, 99)) / 1e3, n)
+
+
+def _tool_state(rng: np.random.Generator) -> ToolState:
+    return ToolState(pin.SE3.Random(), rng.normal(size=6), rng.normal(size=6))
+
+
+def _bench_impedance6d(n: int, moving: bool) -> BenchResult:
+    from platforms.rigid_body import RigidBody
+
+    rng = np.random.default_rng(0)
+    body = RigidBody(3.0, np.diag((0.05, 0.06, 0.08)), pin.SE3(np.eye(3), np.array((0.1, 0.0, -0.15))))
+    law = SpatialImpedance(ImpedanceGains.spatial(translational_stiffness=400.0, rotational_stiffness=20.0, mass=2.0, rotational_inertia=0.05))
+    state = _tool_state(rng)
+    reference = PoseReference(pin.SE3.Random(), rng.normal(size=6), rng.normal(size=6)) if moving else PoseReference(pin.SE3.Random())
+    dynamics = body.task_dynamics(state.T_world_tool, state.twist_tool)
+    return time_calls(lambda: law.step(state, reference, dynamics), n)
+
+
+def bench_impedance6d(n: int) -> BenchResult:
+    """SpatialImpedance.step: geodesic error, full task-dynamics formulation, set point (Σ_d at rest)."""
+    return _bench_impedance6d(n, moving=False)
+
+
+def bench_impedance6d_tracking(n: int) -> BenchResult:
+    """The same with a moving Σ_d (twist and acceleration feed-forward terms)."""
+    return _bench_impedance6d(n, moving=True)
+
+
+def bench_admittance6d(n: int) -> BenchResult:
+    """SpatialAdmittance.step, geodesic coordinates, exact ZOH."""
+    rng = np.random.default_rng(1)
+    admittance = SpatialAdmittance(ImpedanceGains.spatial(translational_stiffness=200.0, rotational_stiffness=10.0, mass=5.0, rotational_inertia=0.2), period=2e-3)
+    state = _tool_state(rng)
+    reference = PoseReference(state.T_world_tool, np.zeros(6), np.zeros(6))
+    return time_calls(lambda: admittance.step(state, reference), n)
+
+
+BENCHMARKS: dict[str, Callable[[int], BenchResult]] = {
+    "core.impedance6d": bench_impedance6d,
+    "core.impedance6d.tracking": bench_impedance6d_tracking,
+    "core.admittance6d": bench_admittance6d,
+}
+
+
+def run_benchmarks(n: int = 20000, names: list[str] | None = None) -> dict[str, BenchResult]:
+    """Run the named benchmarks (all by default)."""
+    return {name: BENCHMARKS[name](n) for name in (names or BENCHMARKS)}

@@ -1,0 +1,92 @@
+"""``interact``: list, run and benchmark the scenarios (headless).
+
+Exit codes: 0 passed, 1 a scenario failed, 2 usage error.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import click
+
+from sims import scenarios as registry
+from sims.progress import SILENT, Progress
+from sims.recording import Recorder
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+def main() -> None:
+    """Interaction control (impedance, admittance, force, hybrid) on MuJoCo and reference plants."""
+
+
+@main.command("scenarios")
+def list_scenarios() -> None:
+    """List the scenarios, one line each ("*" marks the ones `interact demo` runs)."""
+    scenarios = registry.all_scenarios()
+    width = max(len(name) for name in scenarios)
+    for name, scenario in scenarios.items():
+        click.echo(f"{'*' if scenario.in_demo else ' '} {name:<{width}}  {scenario.description}")
+
+
+@main.command("run")
+@click.argument("name")
+@click.option("--duration", type=click.FloatRange(min=0.0, min_open=True), default=None, help="Simulated seconds (the scenario's own default if omitted).")
+@click.option("--record", "record", type=click.Path(dir_okay=False), default=None, help="Write a rerun recording (.rrd) of the run.")
+@click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object instead of the table.")
+def run(name: str, duration: float | None, record: str | None, as_json: bool) -> None:
+    """Run scenario NAME headless and report its metrics."""
+    try:
+        scenario = registry.get(name)
+    except KeyError as error:
+        raise click.UsageError(str(error.args[0])) from None
+    if record is not None and not record.endswith(".rrd"):
+        raise click.UsageError(f"--record expects a .rrd file, got {record!r}")
+    progress = SILENT if as_json else Progress()
+    report = scenario.run(registry.RunOptions(duration=duration, recorder=Recorder(record), progress=progress))
+    if as_json:
+        click.echo(json.dumps(report.to_json()))
+    else:
+        click.echo(report.render())
+        if record:
+            click.echo(f"recording: {record} (open with `rerun {record}`)")
+    sys.exit(0 if report.passed else 1)
+
+
+@main.command("demo")
+def demo() -> None:
+    """Run the default scenarios and print their tables."""
+    reports = []
+    for scenario in registry.all_scenarios().values():
+        if scenario.in_demo:
+            report = scenario.run(registry.RunOptions(progress=Progress()))
+            reports.append(report)
+            click.echo(report.render() + "\n")
+    failed = [report.scenario for report in reports if not report.passed]
+    click.echo(f"{len(reports) - len(failed)}/{len(reports)} scenarios passed" + (f"; failed: {', '.join(failed)}" if failed else ""))
+    sys.exit(1 if failed else 0)
+
+
+@main.command("bench")
+@click.option("--json", "as_json", is_flag=True, help='Print one object {"benchmarks": {NAME: {"median_us", "p99_us", "n"}}}.')
+@click.option("-n", "--calls", type=click.IntRange(min=100), default=20000, show_default=True, help="Timed calls per benchmark.")
+@click.argument("names", nargs=-1)
+def bench(as_json: bool, calls: int, names: tuple[str, ...]) -> None:
+    """Run the benchmarks (all, or NAMES) and print median and p99 per call."""
+    from sims.benchmarks import BENCHMARKS, run_benchmarks
+
+    unknown = [name for name in names if name not in BENCHMARKS]
+    if unknown:
+        raise click.UsageError(f"unknown benchmark(s) {', '.join(unknown)}; known: {', '.join(BENCHMARKS)}")
+    results = run_benchmarks(calls, list(names) or None)
+    if as_json:
+        click.echo(json.dumps({"benchmarks": {name: vars(result) for name, result in results.items()}}))
+        return
+    width = max(len(name) for name in results)
+    click.echo(f"{'benchmark':<{width}}  {'median_us':>10}  {'p99_us':>10}  {'n':>7}")
+    for name, result in results.items():
+        click.echo(f"{name:<{width}}  {result.median_us:>10.2f}  {result.p99_us:>10.2f}  {result.n:>7}")
+
+
+if __name__ == "__main__":
+    main()

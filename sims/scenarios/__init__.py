@@ -1,0 +1,58 @@
+"""The scenario registry: every ``interact run NAME`` is a :class:`Scenario` registered here."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+from sims.progress import SILENT, Progress
+from sims.recording import Recorder
+from sims.report import ScenarioReport
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How a scenario is run: simulated duration override, recording, progress."""
+
+    duration: float | None = None
+    recorder: Recorder = Recorder(None)
+    progress: Progress = SILENT
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A named, headless experiment that returns a :class:`ScenarioReport`."""
+
+    name: str
+    description: str
+    run: Callable[[RunOptions], ScenarioReport]
+    in_demo: bool = False
+
+
+_REGISTRY: dict[str, Scenario] = {}
+
+
+def register(name: str, description: str, *, in_demo: bool = False) -> Callable:
+    """Decorator: register ``run(options) -> ScenarioReport`` under ``name``."""
+
+    def decorate(run: Callable[[RunOptions], ScenarioReport]) -> Callable[[RunOptions], ScenarioReport]:
+        if name in _REGISTRY:
+            raise ValueError(f"scenario {name!r} registered twice")
+        _REGISTRY[name] = Scenario(name, description, run, in_demo)
+        return run
+
+    return decorate
+
+
+def all_scenarios() -> dict[str, Scenario]:
+    """Every registered scenario, by name (imports the scenario modules on first use)."""
+    from sims.scenarios import core  # noqa: F401  (registers on import)
+
+    return dict(sorted(_REGISTRY.items()))
+
+
+def get(name: str) -> Scenario:
+    scenarios = all_scenarios()
+    if name not in scenarios:
+        raise KeyError(f"unknown scenario {name!r}; known: {', '.join(scenarios)}")
+    return scenarios[name]

@@ -1,0 +1,78 @@
+"""The `interact` command-line contract: listing, --json reports, exit codes, recordings, bench."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+INTERACT = [sys.executable, "-m", "sims.cli"]
+
+
+def interact(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    return subprocess.run([*INTERACT, *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_scenarios_lists_each_with_a_description() -> None:
+    """`interact scenarios` prints one line per scenario, name then description."""
+    result = interact("scenarios")
+    assert result.returncode == 0
+    lines = {line.split()[1] if line.startswith("*") else line.split()[0]: line for line in result.stdout.splitlines()}
+    assert {"core-point-mass", "core-rigid-body"} <= set(lines)
+    assert all(len(line.split()) > 3 for line in lines.values())
+
+
+@pytest.fixture(scope="module")
+def rigid_body_json(tmp_path_factory) -> tuple[subprocess.CompletedProcess, Path]:
+    record = tmp_path_factory.mktemp("rec") / "body.rrd"
+    return interact("run", "core-rigid-body", "--json", "--record", str(record)), record
+
+
+def test_run_json_prints_exactly_one_contract_object(rigid_body_json) -> None:
+    """--json: stdout is one JSON object with scenario, passed and typed metrics; exit 0 iff passed."""
+    result, _ = rigid_body_json
+    report = json.loads(result.stdout)
+    assert set(report) == {"scenario", "passed", "metrics"}
+    assert report["scenario"] == "core-rigid-body"
+    for metric in report["metrics"].values():
+        assert set(metric) == {"value", "target", "unit", "ok"}
+        assert isinstance(metric["value"], float) and isinstance(metric["ok"], bool)
+    assert report["passed"] is True and result.returncode == 0
+    assert result.stderr == ""  # no progress bar when not a TTY
+
+
+def test_record_writes_a_rerun_file_with_the_series(rigid_body_json) -> None:
+    """--record FILE.rrd writes a recording readable by rerun's own reader."""
+    from rerun.chunk import RrdReader
+
+    _, record = rigid_body_json
+    summary = RrdReader(record).store().summary()
+    assert "rigid_body/task-dynamics/error" in summary and "sim_time" in summary
+
+
+def test_table_output_and_failure_exit_code() -> None:
+    """A too-short run cannot settle: the table shows FAIL and the exit code is 1."""
+    result = interact("run", "core-rigid-body", "--duration", "0.4")
+    assert result.returncode == 1
+    assert "metric" in result.stdout and "FAIL" in result.stdout
+
+
+@pytest.mark.parametrize("args", [("run", "no-such-scenario"), ("run", "core-point-mass", "--duration", "-1"), ("run", "core-point-mass", "--record", "x.txt"), ("bench", "nope")])
+def test_usage_errors_exit_2(args) -> None:
+    """Unknown names and bad options are usage errors (exit 2) with a message."""
+    result = interact(*args)
+    assert result.returncode == 2
+    assert "Error" in result.stderr
+
+
+def test_bench_json_contract() -> None:
+    """`interact bench --json` prints {"benchmarks": {NAME: {median_us, p99_us, n}}}."""
+    result = interact("bench", "--json", "-n", "200")
+    assert result.returncode == 0
+    benchmarks = json.loads(result.stdout)["benchmarks"]
+    assert "core.impedance6d" in benchmarks and "core.admittance6d" in benchmarks
+    for entry in benchmarks.values():
+        assert set(entry) == {"median_us", "p99_us", "n"} and entry["n"] == 200 and 0 < entry["median_us"] <= entry["p99_us"]
