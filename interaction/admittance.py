@@ -20,7 +20,7 @@ For pure translation u = W_t and the dynamics are exactly the LTI ones.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -48,6 +48,7 @@ class ExactMassSpringDamper:
         transition = scipy.linalg.expm(augmented * period)
         self.gains = gains
         self.period = float(period)
+        self._accel_map = augmented[n : 2 * n, : 2 * n].copy()  # z̈ = [−𝔐⁻¹𝔎, −𝔐⁻¹𝔅] x + 𝔐⁻¹ u
         self.Phi = transition[: 2 * n, : 2 * n].copy()
         self.Gamma = transition[: 2 * n, 2 * n :].copy()
         self.Phi.setflags(write=False)
@@ -59,12 +60,10 @@ class ExactMassSpringDamper:
 
     def acceleration(self, state: np.ndarray, force: np.ndarray) -> np.ndarray:
         """z̈ = 𝔐⁻¹(u − 𝔅 ż − 𝔎 z) at ``state``."""
-        n = self.gains.dimension
-        return self.gains.inertia_inv @ (force - self.gains.damping @ state[n:] - self.gains.stiffness @ state[:n])
+        return self._accel_map @ state + self.gains.inertia_inv @ force
 
 
-@dataclass(frozen=True, slots=True)
-class CompliantReference:
+class CompliantReference(NamedTuple):
     """What an admittance step returns: the compliant reference for the inner motion loop.
 
     Attributes:
@@ -100,9 +99,10 @@ class _Admittance:
         self._state = np.zeros_like(self._state)
 
     def _advance(self, force: np.ndarray | None) -> tuple[np.ndarray, Fault]:
+        """One ZOH step; ``None`` (the caller found the measurement invalid) means zero force."""
         n = self.dynamics.gains.dimension
         fault = Fault.NONE
-        if force is None or not all_finite(force):
+        if force is None:
             force, fault = np.zeros(n), Fault.INVALID_MEASUREMENT
         self._state = self.dynamics.step(self._state, force)
         return force, fault
@@ -123,7 +123,8 @@ class PointAdmittance(_Admittance):
         n = self.dynamics.gains.dimension
         if state.force_ext_world.shape != (n,):
             raise ShapeError(f"force_ext_world must have shape ({n},), got {state.force_ext_world.shape}")
-        force, fault = self._advance(state.force_ext_world)
+        force = state.force_ext_world
+        force, fault = self._advance(force if all_finite(force) else None)
         velocity, limited = self.limits.apply(self._state[n:])
         self._state[n:] = velocity
         accel = self.dynamics.acceleration(self._state, force)
@@ -194,17 +195,19 @@ class SpatialAdmittance(_Admittance):
         self._H_desired_compliant = H
         self.diagnostics.record(limited, fault)
         if reference.is_static:
-            compliant = PoseReference(reference.T_world_desired * H, twist_relative, accel_relative)
+            compliant = PoseReference.moving(reference.T_world_desired * H, twist_relative, accel_relative)
         else:
             twist_desired_here = H.actInv(pin.Motion(reference.twist_desired))
             accel_desired_here = H.actInv(pin.Motion(reference.accel_desired)) - pin.Motion(twist_relative).cross(twist_desired_here)
-            compliant = PoseReference(reference.T_world_desired * H, twist_desired_here.vector + twist_relative, accel_desired_here.vector + accel_relative)
+            compliant = PoseReference.moving(reference.T_world_desired * H, twist_desired_here.vector + twist_relative, accel_desired_here.vector + accel_relative)
         return CompliantReference(compliant, limited, fault)
 
     def _wrench_in_compliant_frame(self, state: ToolState, reference: PoseReference) -> np.ndarray | None:
-        T = state.T_world_tool
-        if not all_finite(state.wrench_ext_tool, T.homogeneous.ravel()):
-            return None
+        """The measured wrench moved to Σ_t, or None if the pose or the wrench is not finite.
+
+        Checking the moved wrench suffices: every entry of the measured pose multiplies an entry
+        of the wrench (0·NaN and 0·Inf are NaN), and the measured pose is used nowhere else.
+        """
         T_world_compliant = reference.T_world_desired * self._H_desired_compliant
-        H_compliant_tool = T_world_compliant.actInv(T)
-        return H_compliant_tool.act(pin.Force(state.wrench_ext_tool)).vector
+        wrench = T_world_compliant.actInv(state.T_world_tool).act(pin.Force(state.wrench_ext_tool)).vector
+        return wrench if all_finite(wrench) else None

@@ -22,6 +22,23 @@ def _dimension(*values: object) -> int:
     raise GainError("cannot infer the dimension from scalars alone: pass one gain as a vector or matrix")
 
 
+def _freeze_matrices(gains: object, definiteness: dict[str, bool]) -> None:
+    """Replace each named field of a frozen dataclass by its validated, read-only n×n matrix.
+
+    ``definiteness`` maps field name to True (positive definite) or False (semidefinite).
+    """
+    n = _dimension(*(getattr(gains, name) for name in definiteness))
+    for name, definite in definiteness.items():
+        matrix = as_matrix(name, getattr(gains, name), n)
+        check_symmetric_definite(name, matrix, definite=definite)
+        object.__setattr__(gains, name, matrix)
+
+
+def _check_positive(name: str, value: float) -> None:
+    if not (np.isfinite(value) and value > 0):
+        raise GainError(f"{name} must be a finite positive number, got {value}")
+
+
 @dataclass(frozen=True)
 class ImpedanceGains:
     """Desired impedance 𝔐 q̈ + 𝔅 q̇ + 𝔎 q = W_ext (seed 000; seed 001 eq. (13)).
@@ -40,11 +57,7 @@ class ImpedanceGains:
     inertia_inv: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        n = _dimension(self.inertia, self.damping, self.stiffness)
-        for name, definite in (("inertia", True), ("damping", True), ("stiffness", False)):
-            matrix = as_matrix(name, getattr(self, name), n)
-            check_symmetric_definite(name, matrix, definite=definite)
-            object.__setattr__(self, name, matrix)
+        _freeze_matrices(self, {"inertia": True, "damping": True, "stiffness": False})
         object.__setattr__(self, "inertia_inv", _frozen(np.linalg.inv(self.inertia)))
 
     @property
@@ -64,8 +77,7 @@ class ImpedanceGains:
             inertia: 𝔐, symmetric positive definite.
             damping_ratio: ζ > 0 (1 is critical).
         """
-        if not (np.isfinite(damping_ratio) and damping_ratio > 0):
-            raise GainError(f"damping_ratio must be a finite positive number, got {damping_ratio}")
+        _check_positive("damping_ratio", damping_ratio)
         n = _dimension(stiffness, inertia)
         K = as_matrix("stiffness", stiffness, n)
         M = as_matrix("inertia", inertia, n)
@@ -110,13 +122,8 @@ class ForceGains:
     integral_limit: float = 50.0
 
     def __post_init__(self) -> None:
-        n = _dimension(self.proportional, self.integral, self.damping)
-        for name in ("proportional", "integral", "damping"):
-            matrix = as_matrix(name, getattr(self, name), n)
-            check_symmetric_definite(name, matrix, definite=False)
-            object.__setattr__(self, name, matrix)
-        if not (np.isfinite(self.integral_limit) and self.integral_limit > 0):
-            raise GainError(f"integral_limit must be a finite positive number, got {self.integral_limit}")
+        _freeze_matrices(self, {"proportional": False, "integral": False, "damping": False})
+        _check_positive("integral_limit", self.integral_limit)
 
     @property
     def dimension(self) -> int:
@@ -140,13 +147,8 @@ class MotionGains:
     integral_limit: float = 1.0
 
     def __post_init__(self) -> None:
-        n = _dimension(self.proportional, self.derivative, self.integral)
-        for name, definite in (("proportional", True), ("derivative", True), ("integral", False)):
-            matrix = as_matrix(name, getattr(self, name), n)
-            check_symmetric_definite(name, matrix, definite=definite)
-            object.__setattr__(self, name, matrix)
-        if not (np.isfinite(self.integral_limit) and self.integral_limit > 0):
-            raise GainError(f"integral_limit must be a finite positive number, got {self.integral_limit}")
+        _freeze_matrices(self, {"proportional": True, "derivative": True, "integral": False})
+        _check_positive("integral_limit", self.integral_limit)
 
     @property
     def dimension(self) -> int:

@@ -78,9 +78,12 @@ class TwistLimits:
     def __post_init__(self) -> None:
         for name in ("linear", "angular"):
             object.__setattr__(self, name, _positive_or_inf(name, getattr(self, name)))
+        object.__setattr__(self, "_unbounded", self.linear == self.angular == math.inf)
 
     def apply(self, twist: np.ndarray) -> tuple[np.ndarray, Limited]:
         """Return the limited twist (v, ω), or velocity for n = 3, and the limits that acted."""
+        if self._unbounded:
+            return twist, Limited.NONE
         if twist.shape[0] != 6:
             clipped, hit = _clip_norm(twist, self.linear)
             return clipped, Limited.LINEAR_SPEED if hit else Limited.NONE

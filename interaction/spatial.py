@@ -27,15 +27,6 @@ def twist_cross_wrench(twist: np.ndarray, wrench: np.ndarray) -> np.ndarray:
     return pin.Motion(twist).cross(pin.Force(wrench)).vector
 
 
-def ad_matrix(twist: np.ndarray) -> np.ndarray:
-    """The 6×6 matrix ad_V with ad_V X = twist_cross(V, X)."""
-    v, w = twist[:3], twist[3:]
-    out = np.zeros((6, 6))
-    out[:3, :3] = out[3:, 3:] = pin.skew(w)
-    out[:3, 3:] = pin.skew(v)
-    return out
-
-
 def vee_antisymmetric(matrix: np.ndarray) -> np.ndarray:
     """vee(as(A)): the vector of the antisymmetric part as(A) = (A − Aᵀ)/2 (seed 003's "as")."""
     return 0.5 * np.array(

@@ -32,6 +32,15 @@ def _check_shape(name: str, array: np.ndarray, shape: tuple[int, ...]) -> None:
         raise ShapeError(f"{name} must be a numpy array of shape {shape}, got {got}")
 
 
+def _check_same_shape(record: object, *names: str) -> None:
+    """Every named (non-None) field is an array of the first field's shape."""
+    shape = np.shape(getattr(record, names[0]))
+    for name in names:
+        value = getattr(record, name)
+        if value is not None:
+            _check_shape(name, value, shape)
+
+
 @dataclass(frozen=True, slots=True)
 class ToolState:
     """Measured state of the interaction (tool) frame of a rigid body or manipulator.
@@ -84,6 +93,17 @@ class PoseReference:
         static = (self.twist_desired is _ZERO6 or not self.twist_desired.any()) and (self.accel_desired is _ZERO6 or not self.accel_desired.any())
         object.__setattr__(self, "is_static", static)
 
+    @classmethod
+    def moving(cls, T_world_desired: pin.SE3, twist_desired: np.ndarray, accel_desired: np.ndarray) -> "PoseReference":
+        """Build without checks, as moving: for laws whose outputs are (6,) arrays by construction."""
+        reference = object.__new__(cls)
+        setattr_ = object.__setattr__
+        setattr_(reference, "T_world_desired", T_world_desired)
+        setattr_(reference, "twist_desired", twist_desired)
+        setattr_(reference, "accel_desired", accel_desired)
+        setattr_(reference, "is_static", False)
+        return reference
+
 
 @dataclass(frozen=True, slots=True)
 class PointState:
@@ -102,12 +122,7 @@ class PointState:
     accel_world: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        shape = np.shape(self.position_world)
-        _check_shape("position_world", self.position_world, shape)
-        _check_shape("velocity_world", self.velocity_world, shape)
-        _check_shape("force_ext_world", self.force_ext_world, shape)
-        if self.accel_world is not None:
-            _check_shape("accel_world", self.accel_world, shape)
+        _check_same_shape(self, "position_world", "velocity_world", "force_ext_world", "accel_world")
 
 
 @dataclass(frozen=True, slots=True)
@@ -119,10 +134,7 @@ class PointReference:
     accel_world: np.ndarray
 
     def __post_init__(self) -> None:
-        shape = np.shape(self.position_world)
-        _check_shape("position_world", self.position_world, shape)
-        _check_shape("velocity_world", self.velocity_world, shape)
-        _check_shape("accel_world", self.accel_world, shape)
+        _check_same_shape(self, "position_world", "velocity_world", "accel_world")
 
 
 @dataclass(frozen=True, slots=True)
@@ -211,9 +223,7 @@ class JointState:
     velocity: np.ndarray
 
     def __post_init__(self) -> None:
-        shape = np.shape(self.position)
-        _check_shape("position", self.position, shape)
-        _check_shape("velocity", self.velocity, shape)
+        _check_same_shape(self, "position", "velocity")
 
 
 @dataclass(frozen=True, slots=True)
@@ -225,10 +235,7 @@ class JointReference:
     accel: np.ndarray
 
     def __post_init__(self) -> None:
-        shape = np.shape(self.position)
-        _check_shape("position", self.position, shape)
-        _check_shape("velocity", self.velocity, shape)
-        _check_shape("accel", self.accel, shape)
+        _check_same_shape(self, "position", "velocity", "accel")
 
 
 @dataclass(frozen=True, slots=True)

@@ -55,11 +55,6 @@ class RigidBody:
         object.__setattr__(self, "inertia_tool", tool_inertia)
         object.__setattr__(self, "com_tool", as_vector("com_tool", self.T_body_tool.actInv(np.zeros(3)), 3))
 
-    @property
-    def spatial_inertia_body(self) -> np.ndarray:
-        """The 6×6 spatial inertia at the CoM, body axes, (v, ω) order."""
-        return pin.Inertia(float(self.mass), np.zeros(3), self.inertia_com).matrix()
-
     def task_dynamics(self, T_world_tool: pin.SE3, twist_tool: np.ndarray) -> TaskDynamics:
         """Λ, μ, γ at the tool frame for the body at this pose and body twist (tool frame)."""
         inertia = self.inertia_tool

@@ -139,3 +139,23 @@ def test_spatial_spring_has_no_coordinates_for_admittance() -> None:
 
     with pytest.raises(ConfigurationError, match="no coordinates"):
         SpatialAdmittance(core.BODY_GAINS, period=1e-3, pose_error="spatial-spring")
+
+
+@pytest.mark.parametrize("where", ["rotation", "translation", "wrench"])
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+def test_spatial_admittance_detects_bad_pose_or_wrench_even_at_zero_wrench(where, bad) -> None:
+    """NaN/Inf in the measured pose or wrench is detected, also when the wrench is exactly zero."""
+    admittance = SpatialAdmittance(core.BODY_GAINS, period=1e-3)
+    T = pin.SE3(pin.rpy.rpyToMatrix(0.1, 0.2, 0.3), np.array((0.1, 0.2, 0.3)))
+    wrench = np.zeros(6)
+    if where == "rotation":
+        rotation = T.rotation.copy()
+        rotation[2, 0] = bad
+        T.rotation = rotation
+    elif where == "translation":
+        T.translation = np.array((0.0, bad, 0.0))
+    else:
+        wrench[4] = bad
+    out = admittance.step(ToolState(T, np.zeros(6), wrench), PoseReference(pin.SE3.Identity()))
+    assert out.fault is Fault.INVALID_MEASUREMENT
+    assert np.all(np.isfinite(out.reference.T_world_desired.homogeneous)) and np.all(np.isfinite(out.reference.twist_desired))
