@@ -59,9 +59,10 @@ def test_exact_discretisation_is_stable_for_any_positive_gains_and_period(seed: 
     assert radius < 1.0
 
 
-def test_spatial_admittance_translation_matches_closed_form() -> None:
+@pytest.mark.parametrize("pose_error", ["geodesic", "euler"])
+def test_spatial_admittance_translation_matches_closed_form(pose_error) -> None:
     """On SE(3), a constant force fixed in Σ_d moves Σ_t as the 1-D closed form, within 0.5 %."""
-    assert core.spatial_admittance_translation() <= 0.005
+    assert core.spatial_admittance_translation(pose_error=pose_error) <= 0.005
 
 
 def test_spatial_admittance_small_rotation_matches_closed_form() -> None:

@@ -338,10 +338,10 @@ def hybrid_projection_residuals(seed: int = 5) -> dict[str, float]:
     return worst
 
 
-def spatial_admittance_translation(duration: float = 4.0, period: float = 1e-3) -> float:
+def spatial_admittance_translation(duration: float = 4.0, period: float = 1e-3, pose_error: PoseErrorKind | str = PoseErrorKind.GEODESIC) -> float:
     """SE(3) admittance under a constant force: max relative deviation from the closed form."""
     gains = ImpedanceGains(inertia=(2.0, 2.0, 2.0, 0.1, 0.1, 0.1), damping=(4.0, 4.0, 4.0, 0.2, 0.2, 0.2), stiffness=(80.0, 80.0, 80.0, 3.0, 3.0, 3.0))
-    admittance = SpatialAdmittance(gains, period=period)
+    admittance = SpatialAdmittance(gains, period=period, pose_error=pose_error)
     T_d = pin.SE3(pin.rpy.rpyToMatrix(0.1, 0.4, -0.3), np.array((0.3, 0.1, 0.8)))
     reference = PoseReference(T_d)
     force_desired_frame = np.array((2.0, -1.0, 3.0))
