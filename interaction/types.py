@@ -176,6 +176,7 @@ class Limited(enum.Flag):
     POWER = enum.auto()
     LINEAR_SPEED = enum.auto()
     ANGULAR_SPEED = enum.auto()
+    TORQUE_RATE = enum.auto()
 
 
 class Fault(enum.Enum):

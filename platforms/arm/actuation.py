@@ -1,0 +1,80 @@
+"""Wrench → joint torques for the arm, with limits as real torque-controlled arms have them.
+
+τ = Jᵀ (W − γ) + g + N τ_posture, then |τ_i| ≤ τ_max,i, then |τ_k − τ_{k−1}| ≤ ṫ_max h.
+
+* The task-space gravity wrench γ in the law's output is swapped for the joint-space gravity
+  torque g: identical where J is square and regular (Jᵀγ = g), and still exact where the
+  regularisation of Λ (see :mod:`platforms.arm.task_space`) damps a singular mode.
+* N = I − Jᵀ J̄ᵀ with J̄ = M⁻¹ Jᵀ Λ is the dynamically consistent null-space projector: a posture
+  torque through N produces no task-space acceleration (tasks of dimension < 6).
+* The rate limit defaults to libfranka's 1 N·m per ms; on the first call the previous torque is
+  taken as g(q), so a controller starting on a resting arm does not ramp up from zero.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from interaction.errors import ConfigurationError
+from interaction.types import Fault, Limited, TorqueCommand, WrenchCommand
+from interaction.validation import all_finite
+from platforms.arm.task_space import ArmTaskSpace
+
+
+class TorqueMap:
+    """Maps a law's wrench to limited joint torques.
+
+    Args:
+        task_space: the arm's task space (updated for this tick before each call).
+        period: control period h [s].
+        rate_limit: ṫ_max [N·m/s] (inf for none).
+        posture: q₀ for the null-space posture term (None: no posture term).
+        posture_stiffness, posture_damping: K_q [N·m/rad] and D_q [N·m·s/rad] of τ_posture.
+    """
+
+    def __init__(
+        self,
+        task_space: ArmTaskSpace,
+        *,
+        period: float,
+        rate_limit: float = 1000.0,
+        posture: np.ndarray | None = None,
+        posture_stiffness: float = 10.0,
+        posture_damping: float = 2.0,
+    ) -> None:
+        if not (np.isfinite(period) and period > 0) or not rate_limit > 0:
+            raise ConfigurationError(f"period and rate_limit must be positive, got {period}, {rate_limit}")
+        self.task_space = task_space
+        self.period = float(period)
+        self.rate_limit = float(rate_limit)
+        self.posture = None if posture is None else np.array(posture, dtype=float)
+        self.posture_stiffness = float(posture_stiffness)
+        self.posture_damping = float(posture_damping)
+        self.limits = task_space.model.torque_limits
+        self._previous: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the previous torque (the next call starts from g(q) again)."""
+        self._previous = None
+
+    def torques(self, command: WrenchCommand, velocity: np.ndarray, position: np.ndarray | None = None) -> TorqueCommand:
+        """τ for this tick from the law's command (see the module docstring)."""
+        ts = self.task_space
+        torque = ts.jacobian.T @ (command.wrench - ts.dynamics.gravity_wrench) + ts.gravity_torque
+        if self.posture is not None and position is not None and ts.dimension < ts.model.nv:
+            posture_torque = self.posture_stiffness * (self.posture - position) - self.posture_damping * velocity
+            torque = torque + posture_torque - ts.jacobian.T @ (ts.inertia @ (ts.minv_jt.T @ posture_torque))
+        fault = command.fault
+        if not all_finite(torque):
+            torque, fault = (ts.gravity_torque if self._previous is None else self._previous), Fault.NONFINITE_RESULT
+        limited = command.limited
+        clipped = np.clip(torque, -self.limits, self.limits)
+        if np.any(clipped != torque):
+            limited |= Limited.TORQUE
+        previous = ts.gravity_torque if self._previous is None else self._previous
+        step = self.rate_limit * self.period
+        rated = np.clip(clipped, previous - step, previous + step)
+        if np.any(rated != clipped):
+            limited |= Limited.TORQUE_RATE
+        self._previous = rated
+        return TorqueCommand(rated, limited, fault)

@@ -1,0 +1,110 @@
+"""Task-space dynamics of the arm at its interaction frame, singularity-robust.
+
+With the joint-space model M q̈ + c + g = τ + Jᵀ W_ext (c includes the joint damping D q̇) and
+τ = Jᵀ W_act, the tool obeys the core's Λ V̇ + μ + γ = W_act + W_ext with (seed 000)
+
+    Λ⁻¹ = J M⁻¹ Jᵀ,   μ = Λ (J M⁻¹ c − J̇ q̇),   γ = Λ J M⁻¹ g.
+
+Regularisation rule (documented, tested): let s₁ ≥ … ≥ s_m be the eigenvalues of Λ⁻¹ and
+ε = s₁ / κ_max. Modes with s_i ≥ ε are inverted exactly; softer modes get the damped inverse
+s_i / (s_i² + λ_i²) with λ_i² = ε² − s_i², i.e. s_i / ε². This is damped least squares applied per
+mode: continuous at s_i = ε, zero at a singularity, and ‖Λ‖ ≤ 1/ε = κ_max / s₁, so Λ, μ, γ and
+the torques Jᵀ W stay finite and bounded through the wrist (q5 → 0), elbow (q3 → 0) and shoulder
+singularities. Away from them (cond(Λ⁻¹) < κ_max) nothing changes.
+"""
+
+from __future__ import annotations
+
+import enum
+
+import numpy as np
+import pinocchio as pin
+import scipy.linalg.lapack as lapack
+
+from interaction.errors import ConfigurationError, ShapeError
+from interaction.types import TaskDynamics, ToolState
+from platforms.arm.model import ArmModel
+
+
+class TaskFrame(enum.Enum):
+    """Which task coordinates the dynamics are written in."""
+
+    TOOL = "tool"
+    """6-D: body twist (v, ω) of the tool in the tool frame (Pinocchio LOCAL)."""
+    TOOL_POSITION_WORLD = "tool-position-world"
+    """3-D: velocity of the tool origin in world axes (LOCAL_WORLD_ALIGNED, linear rows)."""
+
+
+class ArmTaskSpace:
+    """The arm's kinematics and task-space dynamics for one (q, q̇), with a private workspace.
+
+    Call :meth:`update` once per tick; then read the attributes.
+
+    Args:
+        model: the arm model.
+        task_frame: 6-D tool frame (default) or 3-D world-aligned tool position.
+        condition_limit: κ_max of the regularisation rule (module docstring).
+    """
+
+    def __init__(self, model: ArmModel, *, task_frame: TaskFrame | str = TaskFrame.TOOL, condition_limit: float = 1e4) -> None:
+        if not (np.isfinite(condition_limit) and condition_limit > 1):
+            raise ConfigurationError(f"condition_limit must be a finite number > 1, got {condition_limit}")
+        self.model = model
+        self.task_frame = TaskFrame(task_frame)
+        self.condition_limit = float(condition_limit)
+        self._data = model.pinocchio.createData()
+        self._zero = np.zeros(model.nv)
+        self.dimension = 6 if self.task_frame is TaskFrame.TOOL else 3
+        self.regularized_modes = 0
+        """How many modes the last update damped (0 away from singularities)."""
+
+    def update(self, position: np.ndarray, velocity: np.ndarray) -> None:
+        """Compute pose, twist, Jacobian, M, c, g and Λ, μ, γ at (q, q̇)."""
+        model, data, fid = self.model.pinocchio, self._data, self.model.tool_frame_id
+        if position.shape != (model.nq,) or velocity.shape != (model.nv,):
+            raise ShapeError(f"q and q̇ must have shape ({model.nq},), got {position.shape}, {velocity.shape}")
+        pin.computeAllTerms(model, data, position, velocity)  # M (upper triangle), nle, joint Jacobians
+        pin.forwardKinematics(model, data, position, velocity, self._zero)  # data.a: the J̇q̇ accelerations
+        pin.updateFramePlacement(model, data, fid)
+        self.T_world_tool = data.oMf[fid].copy()
+        self.twist_tool = pin.getFrameVelocity(model, data, fid, pin.LOCAL).vector
+        if self.task_frame is TaskFrame.TOOL:
+            jacobian = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+            accel_bias = pin.getFrameAcceleration(model, data, fid, pin.LOCAL).vector
+        else:
+            jacobian = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+            accel_bias = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
+        self.jacobian = jacobian
+        gravity = pin.computeGeneralizedGravity(model, data, position).copy()  # overwrites data.a: after the frame terms
+        self.gravity_torque = gravity
+        self.bias_torque = data.nle - gravity + self.model.joint_damping * velocity
+        cholesky, info = lapack.dpotrf(data.M, lower=0)  # reads the upper triangle crba filled
+        if info != 0:
+            raise ConfigurationError(f"the mass matrix is not positive definite at q = {position.tolist()}")
+        self._cholesky = cholesky
+        minv_jt, _ = lapack.dpotrs(cholesky, jacobian.T, lower=0)  # M⁻¹ Jᵀ
+        self.minv_jt = minv_jt
+        inertia = self._regularized_inverse(jacobian @ minv_jt)
+        self.inertia = inertia
+        jm = minv_jt.T  # J M⁻¹ (M symmetric)
+        self.dynamics = TaskDynamics(inertia, inertia @ (jm @ self.bias_torque - accel_bias), inertia @ (jm @ gravity))
+
+    def _regularized_inverse(self, inertia_inv: np.ndarray) -> np.ndarray:
+        eigenvalues, vectors, info = lapack.dsyevd(inertia_inv)
+        if info != 0 or not np.all(np.isfinite(eigenvalues)):
+            raise ConfigurationError("task-space inverse inertia has no eigen decomposition (non-finite state?)")
+        floor = eigenvalues[-1] / self.condition_limit
+        soft = eigenvalues < floor
+        self.regularized_modes = int(np.count_nonzero(soft))
+        inverted = np.where(soft, np.maximum(eigenvalues, 0.0) / floor**2, 1.0 / np.maximum(eigenvalues, floor))
+        return (vectors * inverted) @ vectors.T
+
+    @property
+    def mass_matrix(self) -> np.ndarray:
+        """M(q), full (symmetrised from Pinocchio's upper triangle)."""
+        upper = np.triu(self._data.M)
+        return upper + np.triu(upper, 1).T
+
+    def tool_state(self, wrench_ext_tool: np.ndarray) -> ToolState:
+        """The core's measured state of the tool frame (6-D task frame only)."""
+        return ToolState(self.T_world_tool, self.twist_tool, wrench_ext_tool)
