@@ -19,10 +19,11 @@ import numpy as np
 import pinocchio as pin
 
 from interaction.errors import ConfigurationError
-from platforms.arm.model import ARM_MJCF, ArmState
+from interaction.spatial import cross3
+from platforms.arm.model import ARM_MJCF, ArmModel, ArmState
 
-TOOL_MASS = 0.2  # [kg], from the MJCF's tool body
-TOOL_COM_FT = np.array((0.0, 0.0, 0.03))  # tool CoM in the F/T site frame [m]
+TOOL_INERTIA_FT = pin.Inertia(0.2, np.array((0.0, 0.0, 0.03)), np.diag((1e-4, 1e-4, 5e-5)))
+"""The tool's spatial inertia about the F/T site, in its frame (the MJCF's tool body)."""
 TIP_IN_FT = pin.SE3(np.eye(3), np.array((0.0, 0.0, 0.06)))  # tool tip in the F/T site frame
 
 
@@ -112,6 +113,12 @@ class ArmSim:
         self._tool_body = model.body("tool").id
         self._tip_geom = model.geom("tool_tip_geom").id
         self._damping = model.dof_damping[: self.nv_arm].copy()
+        force_adr, torque_adr = model.sensor("ft_force").adr[0], model.sensor("ft_torque").adr[0]
+        if torque_adr != force_adr + 3:
+            raise ConfigurationError("the MJCF must declare the ft_torque sensor right after ft_force")
+        self._ft_slice = slice(force_adr, force_adr + 6)
+        self._kinematics = ArmModel.load()  # for the F/T driver's inertial compensation
+        self._kinematics_data = self._kinematics.pinocchio.createData()
         self.hand: Callable[[float], np.ndarray] | None = None
         """Optional force profile t -> force on the tool tip, world frame [N] (a person's hand)."""
         self.reset(q0)
@@ -132,11 +139,14 @@ class ArmSim:
         return n
 
     def _apply_hand(self) -> None:
-        self.data.qfrc_applied[:] = 0.0
+        """The hand's force acts at the tool tip: as xfrc_applied (force, torque about the tool CoM),
+        which MuJoCo's F/T sensor sees (qfrc_applied would bypass it)."""
         if self.hand is None:
             return
         force = np.asarray(self.hand(self.time), dtype=float)
-        mujoco.mj_applyFT(self.model, self.data, force, np.zeros(3), self.data.site_xpos[self._site_tip], self._tool_body, self.data.qfrc_applied)
+        lever = self.data.site_xpos[self._site_tip] - self.data.xipos[self._tool_body]
+        self.data.xfrc_applied[self._tool_body, :3] = force
+        self.data.xfrc_applied[self._tool_body, 3:] = cross3(lever, force)
 
     def step_torque(self, torque: np.ndarray, period: float) -> None:
         """Hold joint torques for ``period`` seconds (clipped by the motors' ctrlrange)."""
@@ -165,20 +175,27 @@ class ArmSim:
     def state(self) -> ArmState:
         """Joint state and the F/T wrench at the tool tip (tool gravity compensated)."""
         n = self.nv_arm
-        return ArmState(self.data.qpos[:n].copy(), self.data.qvel[:n].copy(), self.wrench_ext_tool())
+        return ArmState(self.data.qpos[:n].copy(), self.data.qvel[:n].copy(), self.wrench_ext_tool(), self.data.qacc[:n].copy())
 
     def wrench_ext_tool(self) -> np.ndarray:
         """Environment's wrench on the tool, about the tip, tip frame, from the F/T sensor.
 
-        The sensor reports the wrench the flange exerts on the tool at ``ft_site``; quasi-statically
-        W_ext = −W_sensor − W_gravity(tool), then moved from the sensor to the tip. (The tool's
-        inertial wrench, 0.2 kg × its acceleration, is not compensated.)
+        The sensor reports the wrench W_s the flange exerts on the tool at ``ft_site``. The F/T
+        driver compensates the tool's gravity and inertia (as IMU-equipped sensors do), with the
+        tool's Newton–Euler equation at the sensor frame: W_ext = I a + v ×* (I v) − W_g − W_s, the
+        acceleration taken from the last physics step; then it moves the wrench to the tip.
         """
-        sensor = np.concatenate((self.data.sensor("ft_force").data, self.data.sensor("ft_torque").data))
+        n = self.nv_arm
+        sensor = self.data.sensordata[self._ft_slice]
         R = self.data.site_xmat[self._site_ft].reshape(3, 3)
-        weight = TOOL_MASS * (R.T @ self.model.opt.gravity)
-        gravity = np.concatenate((weight, np.cross(TOOL_COM_FT, weight)))
-        return TIP_IN_FT.actInv(pin.Force(-sensor - gravity)).vector
+        weight = TOOL_INERTIA_FT.mass * (R.T @ self.model.opt.gravity)
+        gravity = np.concatenate((weight, cross3(TOOL_INERTIA_FT.lever, weight)))
+        kin, kin_data, fid = self._kinematics.pinocchio, self._kinematics_data, self._kinematics.ft_frame_id
+        pin.forwardKinematics(kin, kin_data, self.data.qpos[:n], self.data.qvel[:n], self.data.qacc[:n])
+        twist = pin.getFrameVelocity(kin, kin_data, fid, pin.LOCAL)
+        accel = pin.getFrameAcceleration(kin, kin_data, fid, pin.LOCAL)
+        inertial = (TOOL_INERTIA_FT * accel + twist.cross(TOOL_INERTIA_FT * twist)).vector
+        return TIP_IN_FT.actInv(pin.Force(inertial - gravity - sensor)).vector
 
     def contact_force_world(self) -> np.ndarray:
         """Ground truth: total contact force on the tool tip geom, world frame [N]."""

@@ -51,6 +51,8 @@ class TorqueMap:
         self.posture_stiffness = float(posture_stiffness)
         self.posture_damping = float(posture_damping)
         self.limits = task_space.model.torque_limits
+        self._upper = self.limits
+        self._lower = -self.limits
         self._previous: np.ndarray | None = None
 
     def reset(self) -> None:
@@ -64,17 +66,21 @@ class TorqueMap:
         if self.posture is not None and position is not None and ts.dimension < ts.model.nv:
             posture_torque = self.posture_stiffness * (self.posture - position) - self.posture_damping * velocity
             torque = torque + posture_torque - ts.jacobian.T @ (ts.inertia @ (ts.minv_jt.T @ posture_torque))
+        previous = ts.gravity_torque if self._previous is None else self._previous
         fault = command.fault
         if not all_finite(torque):
-            torque, fault = (ts.gravity_torque if self._previous is None else self._previous), Fault.NONFINITE_RESULT
-        limited = command.limited
-        clipped = np.clip(torque, -self.limits, self.limits)
-        if np.any(clipped != torque):
-            limited |= Limited.TORQUE
-        previous = ts.gravity_torque if self._previous is None else self._previous
+            torque, fault = previous, Fault.NONFINITE_RESULT
         step = self.rate_limit * self.period
-        rated = np.clip(clipped, previous - step, previous + step)
-        if np.any(rated != clipped):
-            limited |= Limited.TORQUE_RATE
-        self._previous = rated
-        return TorqueCommand(rated, limited, fault)
+        # One clip to the intersection of the torque box and the rate box around the previous torque.
+        lower = np.maximum(self._lower, previous - step)
+        upper = np.minimum(self._upper, previous + step)
+        limited_torque = np.minimum(np.maximum(torque, lower), upper)
+        limited = command.limited
+        if (limited_torque != torque).any():
+            clipped = np.minimum(np.maximum(torque, self._lower), self._upper)
+            if (clipped != torque).any():
+                limited |= Limited.TORQUE
+            if (limited_torque != clipped).any():
+                limited |= Limited.TORQUE_RATE
+        self._previous = limited_torque
+        return TorqueCommand(limited_torque, limited, fault)

@@ -96,11 +96,13 @@ class ArmState:
         velocity: q̇.
         wrench_ext_tool: wrench the environment exerts on the tool, about the tool frame's
             origin, in the tool frame (the F/T reading after tool-gravity compensation) [N, N·m].
+        acceleration: q̈ [rad/s²] where measured (read only by the joint-dynamics formulation).
     """
 
     position: np.ndarray
     velocity: np.ndarray
     wrench_ext_tool: np.ndarray
+    acceleration: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = np.shape(self.position)

@@ -16,6 +16,7 @@ singularities. Away from them (cond(Λ⁻¹) < κ_max) nothing changes.
 from __future__ import annotations
 
 import enum
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -75,6 +76,7 @@ class ArmTaskSpace:
             jacobian = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
             accel_bias = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
         self.jacobian = jacobian
+        self.accel_bias = accel_bias
         gravity = pin.computeGeneralizedGravity(model, data, position).copy()  # overwrites data.a: after the frame terms
         self.gravity_torque = gravity
         self.bias_torque = data.nle - gravity + self.model.joint_damping * velocity
@@ -90,10 +92,13 @@ class ArmTaskSpace:
         self.dynamics = TaskDynamics(inertia, inertia @ (jm @ self.bias_torque - accel_bias), inertia @ (jm @ gravity))
 
     def _regularized_inverse(self, inertia_inv: np.ndarray) -> np.ndarray:
-        eigenvalues, vectors, info = lapack.dsyevd(inertia_inv)
-        if info != 0 or not np.all(np.isfinite(eigenvalues)):
+        eigenvalues, vectors, info = lapack.dsyevd(inertia_inv)  # ascending
+        if info != 0 or not math.isfinite(eigenvalues[-1]) or eigenvalues[-1] <= 0.0:
             raise ConfigurationError("task-space inverse inertia has no eigen decomposition (non-finite state?)")
         floor = eigenvalues[-1] / self.condition_limit
+        if eigenvalues[0] >= floor:  # the usual case: exact inverse
+            self.regularized_modes = 0
+            return (vectors / eigenvalues) @ vectors.T
         soft = eigenvalues < floor
         self.regularized_modes = int(np.count_nonzero(soft))
         inverted = np.where(soft, np.maximum(eigenvalues, 0.0) / floor**2, 1.0 / np.maximum(eigenvalues, floor))
@@ -105,6 +110,10 @@ class ArmTaskSpace:
         upper = np.triu(self._data.M)
         return upper + np.triu(upper, 1).T
 
-    def tool_state(self, wrench_ext_tool: np.ndarray) -> ToolState:
-        """The core's measured state of the tool frame (6-D task frame only)."""
-        return ToolState(self.T_world_tool, self.twist_tool, wrench_ext_tool)
+    def tool_state(self, wrench_ext_tool: np.ndarray, joint_accel: np.ndarray | None = None) -> ToolState:
+        """The core's measured state of the tool frame (6-D task frame only).
+
+        With a measured q̈ the tool's body acceleration V̇ = J q̈ + J̇ q̇ is filled in too.
+        """
+        accel = None if joint_accel is None else self.jacobian @ joint_accel + self.accel_bias
+        return ToolState(self.T_world_tool, self.twist_tool, wrench_ext_tool, accel)
