@@ -8,9 +8,9 @@ the wrench the tool exerts on the environment. At the wrench level the law retur
 with S a selection (projection) matrix for per-axis force control (identity: all axes). Here the
 measurement is W_ext, the wrench the environment exerts on the tool, so F_tip = −W_ext.
 
-Anti-windup: the integral is clamped to ±``integral_limit`` per component, and it is not advanced
+Anti-windup: the integral is clamped to ±``integral_limit`` per component, it is not advanced
 on a tick whose output was limited (conditional integration), so a saturated actuator cannot
-wind it up. Safe action on a non-finite measurement: hold the last command (see
+wind it up, and with ``contact_threshold`` > 0 it waits for contact. Safe action on a non-finite measurement: hold the last command (see
 :mod:`interaction.safe_output`); the integral is left untouched.
 """
 
@@ -38,8 +38,16 @@ class ForcePI:
         """F_d + K_fp F_e + K_fi ∫F_e with the integral as it stands."""
         return wrench_desired + self.gains.proportional @ wrench_error + self.gains.integral @ self.integral
 
-    def integrate(self, wrench_error: np.ndarray) -> None:
-        """∫F_e += F_e · h, clamped per component."""
+    def integrate(self, wrench_error: np.ndarray, wrench_measured: np.ndarray) -> None:
+        """∫F_e += F_e · h, clamped per component; only in contact (see ``contact_threshold``).
+
+        Args:
+            wrench_error: F_e in the controlled directions.
+            wrench_measured: the measured wrench in the controlled directions.
+        """
+        threshold = self.gains.contact_threshold
+        if threshold > 0 and float(wrench_measured @ wrench_measured) < threshold * threshold:
+            return
         limit = self.gains.integral_limit
         self.integral = np.clip(self.integral + wrench_error * self.period, -limit, limit)
 
@@ -103,7 +111,7 @@ class ForceControl:
         wrench = dynamics.gravity_wrench + self.selection @ self._pi.term(wrench_desired, wrench_error) - self.gains.damping @ twist
         command = self._output.finish(wrench, twist)
         if command.fault is Fault.NONE and not command.limited:
-            self._pi.integrate(self.selection @ wrench_error)
+            self._pi.integrate(self.selection @ wrench_error, self.selection @ wrench_ext)
         return command
 
     def reset(self) -> None:

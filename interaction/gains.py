@@ -114,16 +114,22 @@ class ForceGains:
         integral: K_fi, symmetric positive semidefinite [1/s].
         damping: K_damp, symmetric positive semidefinite [N·s/m | N·m·s/rad].
         integral_limit: bound on each component of ∫W_e dt [N·s | N·m·s] (anti-windup clamp).
+        contact_threshold: the integral only runs while the measured wrench in the controlled
+            directions exceeds this norm [N], i.e. in contact; 0 (default) integrates always.
+            Stops the integral winding up on the free approach to a surface.
     """
 
     proportional: np.ndarray
     integral: np.ndarray
     damping: np.ndarray
     integral_limit: float = 50.0
+    contact_threshold: float = 0.0
 
     def __post_init__(self) -> None:
         _freeze_matrices(self, {"proportional": False, "integral": False, "damping": False})
         _check_positive("integral_limit", self.integral_limit)
+        if not (np.isfinite(self.contact_threshold) and self.contact_threshold >= 0):
+            raise GainError(f"contact_threshold must be a finite number >= 0, got {self.contact_threshold}")
 
     @property
     def dimension(self) -> int:

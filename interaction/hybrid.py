@@ -10,9 +10,15 @@ the constraint absorbs. The law (seed 002 eq. (11.61), body frame):
 
     W = P Λ (d/dt(Ad_{X⁻¹X_d} V_d) + K_p X_e + K_i ∫X_e + K_d V_e)
       + (I − P)(F_d + K_fp F_e + K_fi ∫F_e)
+      − Aᵀ (A K_damp Aᵀ) A V
       + μ + γ,
 
-with X_e = log(X⁻¹ X_d) and V_e = Ad_{X⁻¹X_d} V_d − V. Properties (tested): P² = P, P Aᵀλ = 0
+with X_e = log(X⁻¹ X_d) and V_e = Ad_{X⁻¹X_d} V_d − V, both first restricted to the unconstrained
+directions, S = I − Aᵀ(AAᵀ)⁻¹A (so a reference a little off the surface does not push through a
+compliant environment; P alone decouples exactly only for a rigid constraint). The last-but-one term is seed 002's
+velocity damping of its force controller, acting on the constrained velocities A V only: zero
+while the constraint holds, it slows the approach before contact and damps the impact
+(K_damp = 0 gives eq. (11.61) exactly). Properties (tested): P² = P, P Aᵀλ = 0
 for every λ, and motion and force wrenches are Λ⁻¹-orthogonal: (P w₁)ᵀ Λ⁻¹ (I − P) w₂ = 0.
 Safe action: hold the last command (see :mod:`interaction.safe_output`).
 """
@@ -52,7 +58,7 @@ class HybridMotionForce:
     Args:
         constraint: A, the natural constraints A V = 0 on the tool's body twist (k×6).
         motion_gains: K_p, K_i, K_d on the pose error, 6-D [1/s², 1/s³, 1/s].
-        force_gains: K_fp, K_fi (K_damp unused: damping is the motion loop's), 6-D.
+        force_gains: K_fp, K_fi and K_damp of the force subspace, 6-D.
         period: control period h [s].
         limits: output limits.
     """
@@ -74,6 +80,9 @@ class HybridMotionForce:
         self.motion_gains = motion_gains
         self.period = float(period)
         self._force = ForcePI(force_gains, period)
+        A = self.constraint
+        self._normal_damping = A.T @ (A @ force_gains.damping @ A.T) @ A
+        self._free_directions = np.eye(6) - A.T @ np.linalg.solve(A @ A.T, A)
         self._pose_integral = np.zeros(6)
         self._output = SafeOutput(6, limits or NO_WRENCH_LIMITS, WrenchCommand)
 
@@ -97,8 +106,8 @@ class HybridMotionForce:
         G = T.actInv(reference.T_world_desired)  # X⁻¹ X_d
         Ad_G = G.action
         twist_desired_tool = Ad_G @ reference.twist_desired
-        pose_error = pin.log6(G).vector  # X_e
-        twist_error = twist_desired_tool - twist  # V_e
+        pose_error = self._free_directions @ pin.log6(G).vector  # S X_e
+        twist_error = self._free_directions @ (twist_desired_tool - twist)  # S V_e
         accel_feedforward = Ad_G @ reference.accel_desired - twist_cross(twist, twist_desired_tool)
         gains = self.motion_gains
         motion_accel = accel_feedforward + gains.proportional @ pose_error + gains.integral @ self._pose_integral + gains.derivative @ twist_error
@@ -107,12 +116,14 @@ class HybridMotionForce:
         wrench = (
             projection @ (dynamics.inertia @ motion_accel)
             + (np.eye(6) - projection) @ self._force.term(wrench_desired, wrench_error)
+            - self._normal_damping @ twist
             + dynamics.bias_wrench
             + dynamics.gravity_wrench
         )
         command = self._output.finish(wrench, twist)
         if command.fault is Fault.NONE and not command.limited:
-            self._force.integrate(wrench_error)
+            force_directions = np.eye(6) - self._free_directions
+            self._force.integrate(force_directions @ wrench_error, force_directions @ state.wrench_ext_tool)
             limit = gains.integral_limit
             self._pose_integral = np.clip(self._pose_integral + pose_error * self.period, -limit, limit)
         return command

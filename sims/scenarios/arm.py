@@ -225,3 +225,180 @@ def run_arm_impedance(options: RunOptions) -> ScenarioReport:
     ]
     options.recorder.save()
     return report
+
+
+# --------------------------------------------------------------------------------------------
+# arm-admittance: a hand guides the tool through the embedded position servo (seed 000/001)
+# --------------------------------------------------------------------------------------------
+
+ADMITTANCE_GAINS = ImpedanceGains(
+    inertia=np.r_[np.full(3, 5.0), np.full(3, 0.2)],  # [kg, kg·m²]
+    damping=np.r_[np.full(3, 6.0), np.full(3, 1.0)],  # [N·s/m, N·m·s/rad]: low damping, ζ ≈ 0.21
+    stiffness=np.r_[np.full(3, 40.0), np.full(3, 10.0)],  # [N/m, N·m/rad]
+)
+
+
+def hand_guide(start_world: np.ndarray) -> Callable[[float], np.ndarray]:
+    """A person guiding the tool: 15 N along world x (0.2–2.6 s), then 12 N along world y (3.0–4.6 s)."""
+
+    def bump(t: float, t0: float, t1: float, ramp: float = 0.4) -> float:
+        if t <= t0 or t >= t1:
+            return 0.0
+        rise = min(1.0, (t - t0) / ramp, (t1 - t) / ramp)
+        return 0.5 - 0.5 * math.cos(math.pi * rise)
+
+    def force(t: float) -> np.ndarray:
+        return np.array((15.0 * bump(t, 0.2, 2.6), 12.0 * bump(t, 3.0, 4.6), 0.0))
+
+    return force
+
+
+def decay_rate(times: np.ndarray, signal: np.ndarray) -> float:
+    """Slope of log|peak| over the successive extrema of an oscillation [1/s] (< 0: decaying)."""
+    magnitude = np.abs(signal)
+    peaks = np.flatnonzero((magnitude[1:-1] > magnitude[:-2]) & (magnitude[1:-1] >= magnitude[2:])) + 1
+    peaks = peaks[magnitude[peaks] > 1e-6]
+    if len(peaks) < 3:
+        return math.nan
+    slope, _ = np.polyfit(times[peaks], np.log(magnitude[peaks]), 1)
+    return float(slope)
+
+
+def admittance_guidance(duration: float = 8.0, recorder=None, progress=None) -> dict[str, float]:
+    """Hand guiding through admittance → resolved-rate IK → embedded servo; compared with the model."""
+    model = arm_model()
+    sim = ArmSim(build_arm_model(None), HOME)
+    T_desired = sim.tool_tip_pose()
+    reference = PoseReference(T_desired)
+    sim.hand = hand_guide(T_desired.translation)
+    admittance = SpatialAdmittance(ADMITTANCE_GAINS, period=PERIOD)
+    model_of_admittance = SpatialAdmittance(ADMITTANCE_GAINS, period=PERIOD)  # fed the true hand force
+    inner = ResolvedRate(model, HOME, period=PERIOD)
+    task = ArmTaskSpace(model)
+    predicted_pose = T_desired
+    steps = int(round(duration / PERIOD))
+    times, errors, offsets = np.empty(steps), np.empty(steps), np.empty((steps, 3))
+    for k in range(steps):
+        measured = sim.state()
+        task.update(measured.position, measured.velocity)
+        compliant = admittance.step(task.tool_state(measured.wrench_ext_tool), reference).reference
+        q_ref, dq_ref, ddq_ref = inner.step(compliant)
+        hand_world = sim.hand(sim.time)
+        true_wrench = np.r_[predicted_pose.rotation.T @ hand_world, np.zeros(3)]
+        predicted_pose = model_of_admittance.step(ToolState(predicted_pose, np.zeros(6), true_wrench), reference).reference.T_world_desired
+        sim.step_servo(q_ref, dq_ref, PERIOD, ddq_ref)
+        tool = sim.tool_tip_pose()
+        times[k] = sim.time
+        errors[k] = np.linalg.norm(tool.translation - predicted_pose.translation)
+        offsets[k] = tool.translation - T_desired.translation
+        if recorder is not None and k % 5 == 0:
+            recorder.log("arm_admittance/tool_offset", sim.time, offsets[k])
+            recorder.log("arm_admittance/model_offset", sim.time, predicted_pose.translation - T_desired.translation)
+            recorder.log("arm_admittance/hand_force", sim.time, hand_world)
+        if progress is not None and k % 200 == 0:
+            progress.update(k, steps)
+    released = times > 4.8
+    m, b, c = ADMITTANCE_GAINS.inertia[1, 1], ADMITTANCE_GAINS.damping[1, 1], ADMITTANCE_GAINS.stiffness[1, 1]
+    return {
+        "tracking_rmse": float(np.sqrt(np.mean(errors**2))),
+        "tracking_max": float(np.max(errors)),
+        "peak_offset": float(np.max(np.linalg.norm(offsets, axis=1))),
+        "growth": decay_rate(times[released], offsets[released, 1]),
+        "growth_model": -b / (2 * m),
+        "servo_hz": sim.servo_frequency,
+        "admittance_hz": math.sqrt(c / m) / (2 * math.pi),
+    }
+
+
+@register("arm-admittance", "Seed 000's UR5e admittance with low damping: a hand guides the tool through the embedded position servo", in_demo=True)
+def run_arm_admittance(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("arm-admittance")
+    options.progress.start("hand guiding (admittance)")
+    result = admittance_guidance(options.duration or 8.0, options.recorder, options.progress)
+    report.metrics += [
+        Metric.at_most("tracking_rmse_m", result["tracking_rmse"], 0.002, "m"),
+        Metric.at_most("oscillation_growth", result["growth"], 0.0, "1/s"),
+        Metric.reported("tracking_max_m", result["tracking_max"], "m"),
+        Metric.reported("guided_distance_max_m", result["peak_offset"], "m"),
+        Metric.reported("oscillation_growth_model", result["growth_model"], "1/s"),
+        Metric.reported("servo_bandwidth_hz", result["servo_hz"], "Hz"),
+        Metric.reported("admittance_natural_frequency_hz", result["admittance_hz"], "Hz"),
+    ]
+    report.notes.append(
+        f"inner loop (embedded joint servo, critically damped) at {result['servo_hz']:.0f} Hz vs the admittance's {result['admittance_hz']:.2f} Hz:"
+        f" {result['servo_hz'] / result['admittance_hz']:.0f}× faster, as seed 001 asks of the inner loop."
+    )
+    options.recorder.save()
+    return report
+
+
+# --------------------------------------------------------------------------------------------
+# arm-force: seed 002's force control of the normal force on the table (hybrid split, A = [v_z])
+# --------------------------------------------------------------------------------------------
+
+FORCE_TARGET = 10.0  # [N] the tool pushes on the table
+
+
+def normal_constraint() -> np.ndarray:
+    """A = [v_z]: a point contact along the tool's z axis (pointing into the surface)."""
+    return np.array(((0.0, 0.0, 1.0, 0.0, 0.0, 0.0),))
+
+
+def force_regulation_on_table(duration: float = 3.0, recorder=None, progress=None) -> dict[str, float]:
+    """Approach the table from 5 mm above and regulate FORCE_TARGET; figures from first contact."""
+    sim = ArmSim(build_arm_model(table(HOME_TIP_HEIGHT - 0.005, stiffness=10_000.0, damping=50.0)), HOME)
+    reference = PoseReference(sim.tool_tip_pose())
+    law = HybridMotionForce(
+        normal_constraint(),
+        motion_gains=MotionGains.critically_damped(30.0, 6),  # [rad/s]
+        force_gains=ForceGains(proportional=np.full(6, 2.0), integral=np.full(6, 10.0), damping=np.full(6, 600.0), contact_threshold=1.0),
+        period=PERIOD,
+        limits=SAFETY_LIMITS,
+    )
+    desired = np.array((0.0, 0.0, FORCE_TARGET, 0.0, 0.0, 0.0))
+    loop = TorqueLoop(sim, lambda tool, dynamics: law.step(tool, reference, desired, dynamics))
+    steps = int(round(duration / PERIOD))
+    times, forces = np.empty(steps), np.empty(steps)
+    for k in range(steps):
+        loop.tick()
+        times[k], forces[k] = sim.time, sim.contact_force_world()[2]
+        if recorder is not None and k % 2 == 0:
+            recorder.log("arm_force/normal_force", sim.time, forces[k])
+        if progress is not None and k % 200 == 0:
+            progress.update(k, steps)
+    return force_figures(times, forces, FORCE_TARGET)
+
+
+def force_figures(times: np.ndarray, forces: np.ndarray, target: float, *, band: float = 0.02, hold_after: float = 0.5) -> dict[str, float]:
+    """Overshoot, settling time (into ±band·target for good), hold RMS and steady error, from first contact."""
+    touching = np.flatnonzero(forces > 0.05 * target)
+    if len(touching) == 0:
+        return {name: math.nan for name in ("overshoot_ratio", "settling_time", "force_rms", "steady_error", "contact_losses")}
+    contact = touching[0]
+    outside = np.flatnonzero(np.abs(forces[contact:] - target) > band * target)
+    settled_at = contact + (outside[-1] + 1 if len(outside) else 0)
+    hold = times >= times[contact] + hold_after
+    last_second = times >= times[-1] - 1.0
+    return {
+        "overshoot_ratio": max(0.0, float(np.max(forces[contact:]) - target) / target),
+        "settling_time": float(times[min(settled_at, len(times) - 1)] - times[contact]),
+        "force_rms": float(np.sqrt(np.mean((forces[hold] - target) ** 2))),
+        "steady_error": abs(float(np.mean(forces[last_second])) - target),
+        "contact_losses": float(np.count_nonzero((forces[contact:-1] > 0) & (forces[contact + 1 :] <= 0))),
+    }
+
+
+@register("arm-force", "Seed 002 PI force control with feed-forward and damping: 10 N on the table, approach from 5 mm")
+def run_arm_force(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("arm-force")
+    options.progress.start("force regulation")
+    result = force_regulation_on_table(options.duration or 3.0, options.recorder, options.progress)
+    report.metrics += [
+        Metric.at_most("force_steady_error_N", result["steady_error"], 0.1, "N"),
+        Metric.at_most("force_rms_N", result["force_rms"], 0.4, "N"),
+        Metric.at_most("overshoot_ratio", result["overshoot_ratio"], 0.2, "1"),
+        Metric.at_most("settling_time_s", result["settling_time"], 0.5, "s"),
+        Metric.equal("contact_losses", result["contact_losses"], 0.0),
+    ]
+    options.recorder.save()
+    return report
