@@ -55,9 +55,9 @@ def table(height: float = 0.35, *, stiffness: float = 5000.0, damping: float = 5
     return Surface("table", (-0.49, -0.13, height), (0.0, 0.0, 1.0), stiffness, damping, friction=friction)
 
 
-def board(x: float = -0.75, *, stiffness: float = 5000.0, damping: float = 50.0, friction: float = 0.0) -> Surface:
+def board(x: float = -0.75, *, stiffness: float = 5000.0, damping: float = 50.0, friction: float = 0.0, contact_timeconst: float = 0.002) -> Surface:
     """A vertical board facing the arm (normal +x) at ``x`` [m]; frictionless by default (the eraser of seed 002)."""
-    return Surface("board", (x, -0.13, 0.45), (1.0, 0.0, 0.0), stiffness, damping, friction=friction)
+    return Surface("board", (x, -0.13, 0.45), (1.0, 0.0, 0.0), stiffness, damping, contact_timeconst, friction)
 
 
 def build_arm_model(surface: Surface | None = None, *, timestep: float = 0.0005) -> mujoco.MjModel:
@@ -83,6 +83,8 @@ def build_arm_model(surface: Surface | None = None, *, timestep: float = 0.0005)
             contype=1,
             conaffinity=1,
             friction=[surface.friction, 0.005, 0.0001],
+            condim=3 if surface.friction > 0 else 1,  # frictionless: a normal-only contact
+            priority=1,  # the plate's friction governs its contacts (MuJoCo would take the max)
             solref=[surface.contact_timeconst, 1.0],
             solimp=[0.99, 0.99, 0.001, 0.5, 2.0],
             rgba=[0.6, 0.5, 0.4, 1.0],

@@ -402,3 +402,81 @@ def run_arm_force(options: RunOptions) -> ScenarioReport:
     ]
     options.recorder.save()
     return report
+
+
+# --------------------------------------------------------------------------------------------
+# arm-wipe: seed 002's chalkboard eraser on the vertical board with the hybrid projection
+# --------------------------------------------------------------------------------------------
+
+BOARD_X = -0.55  # board face [m]
+WIPE_FORCE = 15.0  # [N]
+WIPE_LENGTH = 0.2  # [m]
+WIPE_SPEED = 0.05  # [m/s]
+
+
+@functools.cache
+def board_posture() -> np.ndarray:
+    """Joint positions with the tool tip 5 mm before the board, tool z along −x (into the board)."""
+    R = np.array(((0.0, 0.0, -1.0), (0.0, 1.0, 0.0), (1.0, 0.0, 0.0)))
+    return solve_pose(arm_model(), pin.SE3(R, np.array((BOARD_X + 0.005, -0.13 - 0.5 * WIPE_LENGTH, 0.45))), HOME)
+
+
+def wipe(duration: float | None = None, recorder=None, progress=None) -> dict[str, float]:
+    """Press 15 N on the frictionless board and slide 0.2 m along it at 5 cm/s (mean)."""
+    q0 = board_posture()
+    sim = ArmSim(build_arm_model(board(BOARD_X, stiffness=20_000.0, damping=100.0)), q0)
+    start = sim.tool_tip_pose()
+    goal = start * pin.SE3(np.eye(3), np.array((0.0, WIPE_LENGTH, 0.0)))  # along tool y = world y
+    slide_start, slide_time = 1.0, WIPE_LENGTH / WIPE_SPEED
+    move = GeodesicMove(start, goal, slide_time, start_time=slide_start)
+    law = HybridMotionForce(
+        normal_constraint(),
+        motion_gains=MotionGains.critically_damped(30.0, 6),
+        force_gains=ForceGains(proportional=np.full(6, 2.0), integral=np.full(6, 10.0), damping=np.full(6, 600.0), contact_threshold=1.0),
+        period=PERIOD,
+        limits=SAFETY_LIMITS,
+    )
+    desired = np.array((0.0, 0.0, WIPE_FORCE, 0.0, 0.0, 0.0))
+    loop = TorqueLoop(sim, lambda tool, dynamics: law.step(tool, move.reference(sim.time), desired, dynamics))
+    steps = int(round((duration or slide_start + slide_time + 0.5) / PERIOD))
+    tangent_errors, force_errors, forces = [], [], []
+    for k in range(steps):
+        loop.tick()
+        t = sim.time
+        force = -sim.contact_force_world()[0]  # the board pushes the tip along +x
+        forces.append(force)
+        reference = move.reference(t).T_world_desired
+        deviation = sim.tool_tip_pose().translation - reference.translation
+        if slide_start <= t <= slide_start + slide_time:
+            tangent_errors.append(np.linalg.norm(deviation[1:]))  # y, z: in the board's plane
+            force_errors.append(abs(force) - WIPE_FORCE)
+        if recorder is not None and k % 5 == 0:
+            recorder.log("arm_wipe/normal_force", t, abs(force))
+            recorder.log("arm_wipe/tangent_deviation", t, deviation[1:])
+        if progress is not None and k % 200 == 0:
+            progress.update(k, steps)
+    slid = sim.tool_tip_pose().translation[1] - start.translation[1]
+    forces = np.array(forces)
+    contact = np.flatnonzero(np.abs(forces) > 1.0)
+    losses = np.count_nonzero((np.abs(forces[contact[0] : -1]) > 0) & (np.abs(forces[contact[0] + 1 :]) == 0)) if len(contact) else math.nan
+    return {
+        "tangent_rmse": float(np.sqrt(np.mean(np.square(tangent_errors)))),
+        "force_rms_error": float(np.sqrt(np.mean(np.square(force_errors)))),
+        "slide_distance": float(slid),
+        "contact_losses": float(losses),
+    }
+
+
+@register("arm-wipe", "Seed 002's chalkboard eraser: hold 15 N on the board while sliding 0.2 m at 5 cm/s (hybrid motion/force)")
+def run_arm_wipe(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("arm-wipe")
+    options.progress.start("wipe")
+    result = wipe(options.duration, options.recorder, options.progress)
+    report.metrics += [
+        Metric.at_most("tangent_rmse_m", result["tangent_rmse"], 0.002, "m"),
+        Metric.at_most("force_rms_error_N", result["force_rms_error"], 0.5, "N"),
+        Metric.at_least("slide_distance_m", result["slide_distance"], WIPE_LENGTH - 0.002, "m"),
+        Metric.equal("contact_losses", result["contact_losses"], 0.0),
+    ]
+    options.recorder.save()
+    return report
