@@ -3,9 +3,9 @@
 Scenes are built from code on top of ``models/ur5e.xml`` with ``mujoco.MjSpec``, so a test can
 choose the environment's stiffness. The table top and the board are plates on a slide joint along
 their normal with spring stiffness K_env and damping (the environment spring of seed 001), under
-gravity compensation; the tool tip meets them through a stiff contact (time constant 1 ms,
-impedance 0.99), so the environment compliance is K_env and not a by-product of the contact
-solver. ``stiffness=math.inf`` welds the plate instead (a rigid surface, contact compliance only).
+gravity compensation; the tool tip meets them through a stiff contact (time constant 2 ms,
+impedance 0.99; the plate's contact parameters take priority over the tip's), so the
+environment compliance is K_env and not a by-product of the contact solver. ``stiffness=math.inf`` welds the plate instead (a rigid surface, contact compliance only).
 """
 
 from __future__ import annotations
@@ -36,7 +36,8 @@ class Surface:
         face: a point of the contact face, world frame [m].
         normal: unit outward normal of the face, world frame.
         stiffness: K_env of the plate's mounting spring along the normal [N/m]; inf: rigid.
-        damping: damping of the mounting [N·s/m].
+        damping: damping of the mounting [N·s/m]; None: critical for the plate's mass.
+        mass: the plate's mass [kg].
         contact_timeconst: solref time constant of the tip contact [s] (≥ 2 physics steps).
         friction: sliding friction coefficient of the tip contact.
     """
@@ -45,17 +46,22 @@ class Surface:
     face: tuple[float, float, float]
     normal: tuple[float, float, float]
     stiffness: float = 5000.0
-    damping: float = 50.0
-    contact_timeconst: float = 0.001
+    damping: float | None = None
+    contact_timeconst: float = 0.002
     friction: float = 0.2
+    mass: float = 2.0
+
+    @property
+    def mount_damping(self) -> float:
+        return 2.0 * math.sqrt(self.stiffness * self.mass) if self.damping is None else self.damping
 
 
-def table(height: float = 0.35, *, stiffness: float = 5000.0, damping: float = 50.0, friction: float = 0.2) -> Surface:
+def table(height: float = 0.35, *, stiffness: float = 5000.0, damping: float | None = None, friction: float = 0.2, contact_timeconst: float = 0.002) -> Surface:
     """A horizontal table top at ``height`` [m] under the arm's home tool position."""
-    return Surface("table", (-0.49, -0.13, height), (0.0, 0.0, 1.0), stiffness, damping, friction=friction)
+    return Surface("table", (-0.49, -0.13, height), (0.0, 0.0, 1.0), stiffness, damping, contact_timeconst, friction)
 
 
-def board(x: float = -0.75, *, stiffness: float = 5000.0, damping: float = 50.0, friction: float = 0.0, contact_timeconst: float = 0.002) -> Surface:
+def board(x: float = -0.75, *, stiffness: float = 5000.0, damping: float | None = None, friction: float = 0.0, contact_timeconst: float = 0.002) -> Surface:
     """A vertical board facing the arm (normal +x) at ``x`` [m]; frictionless by default (the eraser of seed 002)."""
     return Surface("board", (x, -0.13, 0.45), (1.0, 0.0, 0.0), stiffness, damping, contact_timeconst, friction)
 
@@ -71,10 +77,10 @@ def build_arm_model(surface: Surface | None = None, *, timestep: float = 0.0005)
         thickness = 0.02
         plate = spec.worldbody.add_body(name="plate", pos=list(np.array(surface.face) - thickness * normal), gravcomp=1.0)
         plate.explicitinertial = True
-        plate.mass = 0.5
+        plate.mass = surface.mass
         plate.inertia = [1e-3, 1e-3, 1e-3]
         if math.isfinite(surface.stiffness):
-            plate.add_joint(name="plate_normal", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=list(normal), stiffness=surface.stiffness, damping=surface.damping)
+            plate.add_joint(name="plate_normal", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=list(normal), stiffness=surface.stiffness, damping=surface.mount_damping)
         half = [0.3, 0.3, thickness] if surface.kind == "table" else [thickness, 0.3, 0.3]
         plate.add_geom(
             name="plate_geom",

@@ -27,7 +27,7 @@ from interaction import (
     WrenchCommand,
     WrenchLimits,
 )
-from interaction.trajectory import GeodesicMove
+from interaction.trajectory import GeodesicMove, min_jerk
 from interaction.admittance import ExactMassSpringDamper
 from interaction.types import JointDynamics, TaskDynamics
 from platforms.arm import ArmModel, ArmTaskSpace, TorqueMap
@@ -102,7 +102,7 @@ COMPLIANCE_CASES = (
 def compliance_contact(case: ComplianceCase, duration: float = 2.0, recorder=None) -> tuple[float, float]:
     """Compliance control (PD + g, seed 001 eq. (4)) pressing into the table; (measured, predicted) force [N]."""
     face = HOME_TIP_HEIGHT - 0.002
-    sim = ArmSim(build_arm_model(table(face, stiffness=case.environment_stiffness, damping=2 * math.sqrt(case.environment_stiffness * 0.5))), HOME)
+    sim = ArmSim(build_arm_model(table(face, stiffness=case.environment_stiffness)), HOME)
     T_desired = sim.tool_tip_pose()
     T_desired.translation = T_desired.translation + np.array((0.0, 0.0, face - case.depth - T_desired.translation[2]))
     stiffness = np.r_[np.full(3, case.robot_stiffness), np.full(3, 200.0)]
@@ -339,24 +339,47 @@ def run_arm_admittance(options: RunOptions) -> ScenarioReport:
 FORCE_TARGET = 10.0  # [N] the tool pushes on the table
 
 
+class ContactSeekingForce:
+    """The force set point of a guarded approach: a small search force until contact is felt,
+    then a minimum-jerk ramp to the target (as force-controlled robots approach a surface).
+
+    Args:
+        target: the normal force to hold [N].
+        search: the force pushing toward the surface before contact [N].
+        threshold: measured normal force that counts as contact [N].
+        ramp: duration of the ramp from ``search`` to ``target`` [s].
+    """
+
+    def __init__(self, target: float, *, search: float = 2.0, threshold: float = 1.0, ramp: float = 0.15) -> None:
+        self.target, self.search, self.threshold, self.ramp = target, search, threshold, ramp
+        self.contact_time: float | None = None
+
+    def wrench(self, tool: ToolState, t: float) -> np.ndarray:
+        """F_d along the tool's z axis (into the surface), from the tool's F/T reading."""
+        if self.contact_time is None and -tool.wrench_ext_tool[2] > self.threshold:
+            self.contact_time = t
+        force = self.search
+        if self.contact_time is not None:
+            force += (self.target - self.search) * min_jerk((t - self.contact_time) / self.ramp)[0]
+        return np.array((0.0, 0.0, force, 0.0, 0.0, 0.0))
+
+
+CONTACT_FORCE_GAINS = ForceGains(proportional=np.full(6, 1.0), integral=np.full(6, 20.0), damping=np.full(6, 600.0), contact_threshold=1.0)
+CONTACT_TIMECONST = 0.01  # [s] a table or board surface's own contact (a hard rubber-like face)
+
+
 def normal_constraint() -> np.ndarray:
     """A = [v_z]: a point contact along the tool's z axis (pointing into the surface)."""
     return np.array(((0.0, 0.0, 1.0, 0.0, 0.0, 0.0),))
 
 
 def force_regulation_on_table(duration: float = 3.0, recorder=None, progress=None) -> dict[str, float]:
-    """Approach the table from 5 mm above and regulate FORCE_TARGET; figures from first contact."""
-    sim = ArmSim(build_arm_model(table(HOME_TIP_HEIGHT - 0.005, stiffness=10_000.0, damping=50.0)), HOME)
+    """Approach the table from 3 mm above and regulate FORCE_TARGET; figures from first contact."""
+    sim = ArmSim(build_arm_model(table(HOME_TIP_HEIGHT - 0.003, stiffness=10_000.0, contact_timeconst=CONTACT_TIMECONST)), HOME)
     reference = PoseReference(sim.tool_tip_pose())
-    law = HybridMotionForce(
-        normal_constraint(),
-        motion_gains=MotionGains.critically_damped(30.0, 6),  # [rad/s]
-        force_gains=ForceGains(proportional=np.full(6, 2.0), integral=np.full(6, 10.0), damping=np.full(6, 600.0), contact_threshold=1.0),
-        period=PERIOD,
-        limits=SAFETY_LIMITS,
-    )
-    desired = np.array((0.0, 0.0, FORCE_TARGET, 0.0, 0.0, 0.0))
-    loop = TorqueLoop(sim, lambda tool, dynamics: law.step(tool, reference, desired, dynamics))
+    law = HybridMotionForce(normal_constraint(), motion_gains=MotionGains.critically_damped(30.0, 6), force_gains=CONTACT_FORCE_GAINS, period=PERIOD, limits=SAFETY_LIMITS)
+    setpoint = ContactSeekingForce(FORCE_TARGET)
+    loop = TorqueLoop(sim, lambda tool, dynamics: law.step(tool, reference, setpoint.wrench(tool, sim.time), dynamics))
     steps = int(round(duration / PERIOD))
     times, forces = np.empty(steps), np.empty(steps)
     for k in range(steps):
@@ -422,22 +445,19 @@ def board_posture() -> np.ndarray:
 
 
 def wipe(duration: float | None = None, recorder=None, progress=None) -> dict[str, float]:
-    """Press 15 N on the frictionless board and slide 0.2 m along it at 5 cm/s (mean)."""
+    """Press 15 N on the frictionless board and slide 0.2 m along it at 5 cm/s (mean).
+
+    The approach (1 s) starts 5 mm before the board with the contact-seeking set point.
+    """
     q0 = board_posture()
-    sim = ArmSim(build_arm_model(board(BOARD_X, stiffness=20_000.0, damping=100.0)), q0)
+    sim = ArmSim(build_arm_model(board(BOARD_X, stiffness=20_000.0, contact_timeconst=CONTACT_TIMECONST)), q0)
     start = sim.tool_tip_pose()
     goal = start * pin.SE3(np.eye(3), np.array((0.0, WIPE_LENGTH, 0.0)))  # along tool y = world y
     slide_start, slide_time = 1.0, WIPE_LENGTH / WIPE_SPEED
     move = GeodesicMove(start, goal, slide_time, start_time=slide_start)
-    law = HybridMotionForce(
-        normal_constraint(),
-        motion_gains=MotionGains.critically_damped(30.0, 6),
-        force_gains=ForceGains(proportional=np.full(6, 2.0), integral=np.full(6, 10.0), damping=np.full(6, 600.0), contact_threshold=1.0),
-        period=PERIOD,
-        limits=SAFETY_LIMITS,
-    )
-    desired = np.array((0.0, 0.0, WIPE_FORCE, 0.0, 0.0, 0.0))
-    loop = TorqueLoop(sim, lambda tool, dynamics: law.step(tool, move.reference(sim.time), desired, dynamics))
+    law = HybridMotionForce(normal_constraint(), motion_gains=MotionGains.critically_damped(30.0, 6), force_gains=CONTACT_FORCE_GAINS, period=PERIOD, limits=SAFETY_LIMITS)
+    setpoint = ContactSeekingForce(WIPE_FORCE)
+    loop = TorqueLoop(sim, lambda tool, dynamics: law.step(tool, move.reference(sim.time), setpoint.wrench(tool, sim.time), dynamics))
     steps = int(round((duration or slide_start + slide_time + 0.5) / PERIOD))
     tangent_errors, force_errors, forces = [], [], []
     for k in range(steps):
@@ -478,5 +498,96 @@ def run_arm_wipe(options: RunOptions) -> ScenarioReport:
         Metric.at_least("slide_distance_m", result["slide_distance"], WIPE_LENGTH - 0.002, "m"),
         Metric.equal("contact_losses", result["contact_losses"], 0.0),
     ]
+    options.recorder.save()
+    return report
+
+
+# --------------------------------------------------------------------------------------------
+# arm-computed-torque: seed 003's computed torque, exact model and 10 % mass error
+# --------------------------------------------------------------------------------------------
+
+CT_AMPLITUDE = np.array((0.4, 0.3, 0.4, 0.5, 0.5, 0.6))  # [rad]
+CT_FREQUENCY = np.array((0.5, 0.4, 0.6, 0.7, 0.8, 0.9))  # [Hz]
+
+
+def joint_trajectory(t: float) -> JointReference:
+    """q_d(t) = HOME + A sin(2π f t) per joint, with its exact derivatives."""
+    w = 2 * math.pi * CT_FREQUENCY
+    return JointReference(HOME + CT_AMPLITUDE * np.sin(w * t), CT_AMPLITUDE * w * np.cos(w * t), -CT_AMPLITUDE * w**2 * np.sin(w * t))
+
+
+def computed_torque_tracking(mass_scale: float, duration: float = 4.0, recorder=None) -> float:
+    """Track the joint trajectory with the controller's model masses scaled; RMS joint error [rad]."""
+    sim = ArmSim(build_arm_model(None), joint_trajectory(0.0).position)
+    sim.data.qvel[:6] = joint_trajectory(0.0).velocity
+    model = arm_model() if mass_scale == 1.0 else arm_model().with_mass_scale(mass_scale)
+    task = ArmTaskSpace(model)
+    law = ComputedTorque(MotionGains.critically_damped(40.0, 6), torque_limits=TorqueLimits(arm_model().torque_limits), period=PERIOD)
+    steps = int(round(duration / PERIOD))
+    errors = np.empty((steps, 6))
+    for k in range(steps):
+        measured = sim.state()
+        task.update(measured.position, measured.velocity)
+        command = law.step(JointState(measured.position, measured.velocity), joint_trajectory(sim.time), JointDynamics(task.mass_matrix, task.bias_torque, task.gravity_torque))
+        sim.step_torque(command.torque, PERIOD)
+        errors[k] = joint_trajectory(sim.time).position - sim.data.qpos[:6]
+        if recorder is not None and k % 5 == 0:
+            recorder.log(f"arm_computed_torque/mass_scale_{mass_scale:g}/joint_error", sim.time, errors[k])
+    return float(np.sqrt(np.mean(errors**2)))
+
+
+@register("arm-computed-torque", "Seed 003 computed-torque joint tracking with the exact model and with 10 % mass error")
+def run_arm_computed_torque(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("arm-computed-torque")
+    options.progress.start("computed torque")
+    exact = computed_torque_tracking(1.0, options.duration or 4.0, options.recorder)
+    wrong = computed_torque_tracking(0.9, options.duration or 4.0, options.recorder)
+    report.metrics += [Metric.at_most("rmse_exact_rad", exact, 1e-3, "rad"), Metric.reported("rmse_mass_error_rad", wrong, "rad"), Metric.reported("rmse_ratio_mass_error", wrong / exact, "1")]
+    report.notes.append("with M̂ = 0.9 M the error obeys q̈ = ΔM u + M⁻¹(ΔC q̇ + ΔF + ΔV) with ΔM = M⁻¹M̂ (seed 003 §7.2.3).")
+    options.recorder.save()
+    return report
+
+
+# --------------------------------------------------------------------------------------------
+# arm-stiff-contact: a stiff impedance against a rigid board: no chatter
+# --------------------------------------------------------------------------------------------
+
+
+def stiff_contact(formulation: Formulation, duration: float = 3.0, recorder=None) -> dict[str, float]:
+    """5 kN/m impedance pushing 1 cm into a rigid board (only the contact's own compliance)."""
+    q0 = board_posture()
+    sim = ArmSim(build_arm_model(board(BOARD_X, stiffness=math.inf)), q0)
+    start = sim.tool_tip_pose()
+    inside = start * pin.SE3(np.eye(3), np.array((0.0, 0.0, 0.015)))  # 1 cm past the face
+    move = GeodesicMove(start, inside, 1.0)
+    task = ArmTaskSpace(arm_model())
+    task.update(q0, np.zeros(6))
+    gains = ImpedanceGains.critically_damped(np.r_[np.full(3, 5000.0), np.full(3, 200.0)], task.inertia, 1.0)
+    law = SpatialImpedance(gains, formulation=formulation, limits=SAFETY_LIMITS)
+    loop = TorqueLoop(sim, lambda tool, dynamics: law.step(tool, move.reference(sim.time), dynamics))
+    steps = int(round(duration / PERIOD))
+    times, forces = np.empty(steps), np.empty(steps)
+    for k in range(steps):
+        loop.tick()
+        times[k], forces[k] = sim.time, abs(sim.contact_force_world()[0])
+        if recorder is not None and k % 2 == 0:
+            recorder.log(f"arm_stiff_contact/{formulation.value}/normal_force", sim.time, forces[k])
+    after = times >= 1.5
+    return {"peak_to_peak": float(np.ptp(forces[after])), "mean_force": float(np.mean(forces[after])), "max_force": float(np.max(forces))}
+
+
+@register("arm-stiff-contact", "A 5 kN/m impedance held against a rigid board: bounded force, no chatter")
+def run_arm_stiff_contact(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("arm-stiff-contact")
+    rows = []
+    for formulation in (Formulation.NO_ACCELERATION, Formulation.TASK_DYNAMICS, Formulation.GRAVITY_ONLY):
+        options.progress.start(f"stiff contact ({formulation.value})")
+        result = stiff_contact(formulation, options.duration or 3.0, options.recorder)
+        rows.append((formulation.value, f"{result['peak_to_peak']:.4f}", f"{result['mean_force']:.2f}", f"{result['max_force']:.2f}"))
+        if formulation is Formulation.NO_ACCELERATION:
+            report.metrics += [Metric.at_most("force_oscillation_N", result["peak_to_peak"], 0.5, "N"), Metric.reported("contact_force_N", result["mean_force"], "N")]
+        else:
+            report.metrics.append(Metric.reported(f"force_oscillation_{formulation.value.replace('-', '_')}_N", result["peak_to_peak"], "N"))
+    report.tables.append(Table("normal force from 1.5 s (the approach ends at 1 s), per formulation", ("formulation", "peak_to_peak_N", "mean_N", "max_N"), tuple(rows)))
     options.recorder.save()
     return report
