@@ -155,10 +155,14 @@ class TaskDynamics:
     gravity_wrench: np.ndarray
 
     def __post_init__(self) -> None:
-        n = np.shape(self.bias_wrench)[0] if np.ndim(self.bias_wrench) == 1 else -1
-        _check_shape("bias_wrench", self.bias_wrench, (n,))
-        _check_shape("gravity_wrench", self.gravity_wrench, (n,))
-        _check_shape("inertia", self.inertia, (n, n))
+        try:
+            n = self.bias_wrench.shape[0]
+            ok = self.bias_wrench.shape == self.gravity_wrench.shape == (n,) and self.inertia.shape == (n, n)
+        except (AttributeError, IndexError):
+            ok = False
+        if not ok:
+            shapes = [getattr(a, "shape", type(a).__name__) for a in (self.inertia, self.bias_wrench, self.gravity_wrench)]
+            raise ShapeError(f"TaskDynamics must be inertia (n, n), bias_wrench (n,), gravity_wrench (n,) arrays, got {shapes}")
 
     @classmethod
     def free(cls, inertia: np.ndarray) -> "TaskDynamics":

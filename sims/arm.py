@@ -19,7 +19,6 @@ import numpy as np
 import pinocchio as pin
 
 from interaction.errors import ConfigurationError
-from interaction.spatial import cross3
 from platforms.arm.model import ARM_MJCF, ArmModel, ArmState
 
 TOOL_INERTIA_FT = pin.Inertia(0.2, np.array((0.0, 0.0, 0.03)), np.diag((1e-4, 1e-4, 5e-5)))
@@ -154,7 +153,7 @@ class ArmSim:
         force = np.asarray(self.hand(self.time), dtype=float)
         lever = self.data.site_xpos[self._site_tip] - self.data.xipos[self._tool_body]
         self.data.xfrc_applied[self._tool_body, :3] = force
-        self.data.xfrc_applied[self._tool_body, 3:] = cross3(lever, force)
+        self.data.xfrc_applied[self._tool_body, 3:] = np.cross(lever, force)
 
     def step_torque(self, torque: np.ndarray, period: float) -> None:
         """Hold joint torques for ``period`` seconds (clipped by the motors' ctrlrange)."""
@@ -190,20 +189,19 @@ class ArmSim:
 
         The sensor reports the wrench W_s the flange exerts on the tool at ``ft_site``. The F/T
         driver compensates the tool's gravity and inertia (as IMU-equipped sensors do), with the
-        tool's Newton–Euler equation at the sensor frame: W_ext = I a + v ×* (I v) − W_g − W_s, the
-        acceleration taken from the last physics step; then it moves the wrench to the tip.
+        tool's Newton–Euler equation at the sensor frame, gravity entering as an acceleration:
+        W_ext = I (a − a_g) + v ×* (I v) − W_s, a_g = (Rᵀ g, 0), the acceleration taken from the
+        last physics step; then it moves the wrench to the tip.
         """
         n = self.nv_arm
-        sensor = self.data.sensordata[self._ft_slice]
-        R = self.data.site_xmat[self._site_ft].reshape(3, 3)
-        weight = TOOL_INERTIA_FT.mass * (R.T @ self.model.opt.gravity)
-        gravity = np.concatenate((weight, cross3(TOOL_INERTIA_FT.lever, weight)))
         kin, kin_data, fid = self._kinematics.pinocchio, self._kinematics_data, self._kinematics.ft_frame_id
         pin.forwardKinematics(kin, kin_data, self.data.qpos[:n], self.data.qvel[:n], self.data.qacc[:n])
         twist = pin.getFrameVelocity(kin, kin_data, fid, pin.LOCAL)
         accel = pin.getFrameAcceleration(kin, kin_data, fid, pin.LOCAL)
-        inertial = (TOOL_INERTIA_FT * accel + twist.cross(TOOL_INERTIA_FT * twist)).vector
-        return TIP_IN_FT.actInv(pin.Force(inertial - gravity - sensor)).vector
+        R = self.data.site_xmat[self._site_ft].reshape(3, 3)
+        accel_gravity = pin.Motion(R.T @ self.model.opt.gravity, np.zeros(3))
+        tool_wrench = TOOL_INERTIA_FT * (accel - accel_gravity) + twist.cross(TOOL_INERTIA_FT * twist)
+        return TIP_IN_FT.actInv(tool_wrench - pin.Force(self.data.sensordata[self._ft_slice])).vector
 
     def contact_force_world(self) -> np.ndarray:
         """Ground truth: total contact force on the tool tip geom, world frame [N]."""

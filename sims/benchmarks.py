@@ -72,10 +72,55 @@ def bench_admittance6d(n: int) -> BenchResult:
     return time_calls(lambda: admittance.step(state, reference), n)
 
 
+def _arm_setup():
+    from platforms.arm import ArmModel, ArmTaskSpace, TorqueMap
+    from platforms.arm.model import HOME
+    from sims.arm import ArmSim, build_arm_model
+
+    model = ArmModel.load()
+    task = ArmTaskSpace(model)
+    task.update(HOME, np.zeros(6))
+    gains = ImpedanceGains.critically_damped(np.r_[np.full(3, 500.0), np.full(3, 20.0)], task.inertia, 1.0)
+    law = SpatialImpedance(gains)
+    sim = ArmSim(build_arm_model(None), HOME + 0.05)
+    return task, TorqueMap(task, period=1e-3), law, sim, PoseReference(sim.tool_tip_pose())
+
+
+def bench_arm_step(n: int) -> BenchResult:
+    """One arm controller tick: Pinocchio terms and task space (Λ, μ, γ), 6-D impedance law, τ map."""
+    task, torque_map, law, sim, reference = _arm_setup()
+    measured = sim.state()
+
+    def tick() -> None:
+        task.update(measured.position, measured.velocity)
+        command = law.step(task.tool_state(measured.wrench_ext_tool), reference, task.dynamics)
+        torque_map.torques(command, measured.velocity)
+
+    return time_calls(tick, n)
+
+
+def bench_arm_closed_loop(n: int) -> BenchResult:
+    """One simulated millisecond of the closed loop: controller tick, F/T, two 0.5 ms MuJoCo steps.
+
+    Real-time factor = 1000 µs / median.
+    """
+    task, torque_map, law, sim, reference = _arm_setup()
+
+    def tick() -> None:
+        measured = sim.state()
+        task.update(measured.position, measured.velocity)
+        command = law.step(task.tool_state(measured.wrench_ext_tool), reference, task.dynamics)
+        sim.step_torque(torque_map.torques(command, measured.velocity).torque, 1e-3)
+
+    return time_calls(tick, max(n // 10, 100), warmup=200)
+
+
 BENCHMARKS: dict[str, Callable[[int], BenchResult]] = {
     "core.impedance6d": bench_impedance6d,
     "core.impedance6d.tracking": bench_impedance6d_tracking,
     "core.admittance6d": bench_admittance6d,
+    "arm.step": bench_arm_step,
+    "arm.closed_loop_ms": bench_arm_closed_loop,
 }
 
 

@@ -56,6 +56,7 @@ class ArmTaskSpace:
         self._data = model.pinocchio.createData()
         self._zero = np.zeros(model.nv)
         self.dimension = 6 if self.task_frame is TaskFrame.TOOL else 3
+        self._identity = np.eye(self.dimension)
         self.regularized_modes = 0
         """How many modes the last update damped (0 away from singularities)."""
 
@@ -92,13 +93,16 @@ class ArmTaskSpace:
         self.dynamics = TaskDynamics(inertia, inertia @ (jm @ self.bias_torque - accel_bias), inertia @ (jm @ gravity))
 
     def _regularized_inverse(self, inertia_inv: np.ndarray) -> np.ndarray:
-        eigenvalues, vectors, info = lapack.dsyevd(inertia_inv)  # ascending
+        eigenvalues, _, info = lapack.dsyevd(inertia_inv, compute_v=0)  # ascending
         if info != 0 or not math.isfinite(eigenvalues[-1]) or eigenvalues[-1] <= 0.0:
             raise ConfigurationError("task-space inverse inertia has no eigen decomposition (non-finite state?)")
         floor = eigenvalues[-1] / self.condition_limit
-        if eigenvalues[0] >= floor:  # the usual case: exact inverse
+        if eigenvalues[0] >= floor:  # the usual case: the exact inverse, through Cholesky
             self.regularized_modes = 0
-            return (vectors / eigenvalues) @ vectors.T
+            cholesky, _ = lapack.dpotrf(inertia_inv, lower=0)
+            inverse, _ = lapack.dpotrs(cholesky, self._identity, lower=0)
+            return inverse
+        eigenvalues, vectors, _ = lapack.dsyevd(inertia_inv)
         soft = eigenvalues < floor
         self.regularized_modes = int(np.count_nonzero(soft))
         inverted = np.where(soft, np.maximum(eigenvalues, 0.0) / floor**2, 1.0 / np.maximum(eigenvalues, floor))

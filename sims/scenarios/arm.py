@@ -411,7 +411,7 @@ def force_figures(times: np.ndarray, forces: np.ndarray, target: float, *, band:
     }
 
 
-@register("arm-force", "Seed 002 PI force control with feed-forward and damping: 10 N on the table, approach from 5 mm")
+@register("arm-force", "Seed 002 PI force control with feed-forward and damping: 10 N on the table after a guarded approach from 3 mm")
 def run_arm_force(options: RunOptions) -> ScenarioReport:
     report = ScenarioReport("arm-force")
     options.progress.start("force regulation")
