@@ -112,7 +112,7 @@ def bench_arm_closed_loop(n: int) -> BenchResult:
         command = law.step(task.tool_state(measured.wrench_ext_tool), reference, task.dynamics)
         sim.step_torque(torque_map.torques(command, measured.velocity).torque, 1e-3)
 
-    return time_calls(tick, max(n // 10, 100), warmup=200)
+    return time_calls(tick, n, warmup=200)
 
 
 BENCHMARKS: dict[str, Callable[[int], BenchResult]] = {
