@@ -31,14 +31,16 @@ class RigidBody:
     Attributes:
         mass: m [kg].
         inertia_com: rotational inertia about the centre of mass, in body axes [kg·m²].
-        T_body_tool: pose of the tool frame in the body frame (the body frame is at the CoM).
+        T_body_tool: pose of the tool frame in the body frame.
         gravity_world: gravitational acceleration in the world frame [m/s²].
+        com_body: centre of mass in the body frame [m] (zero: the body frame is at the CoM).
     """
 
     mass: float
     inertia_com: np.ndarray
     T_body_tool: pin.SE3 = field(default_factory=pin.SE3.Identity)
     gravity_world: np.ndarray = field(default_factory=lambda: GRAVITY_WORLD.copy())
+    com_body: np.ndarray = field(default_factory=lambda: np.zeros(3))
     inertia_tool: np.ndarray = field(init=False, repr=False, compare=False)
     com_tool: np.ndarray = field(init=False, repr=False, compare=False)
 
@@ -49,11 +51,12 @@ class RigidBody:
         check_symmetric_definite("inertia_com", inertia_com, definite=True)
         object.__setattr__(self, "inertia_com", inertia_com)
         object.__setattr__(self, "gravity_world", as_vector("gravity_world", self.gravity_world, 3))
-        body_inertia = pin.Inertia(float(self.mass), np.zeros(3), inertia_com)
+        object.__setattr__(self, "com_body", as_vector("com_body", self.com_body, 3))
+        body_inertia = pin.Inertia(float(self.mass), self.com_body.copy(), inertia_com)
         tool_inertia = self.T_body_tool.actInv(body_inertia).matrix()
         tool_inertia.setflags(write=False)
         object.__setattr__(self, "inertia_tool", tool_inertia)
-        object.__setattr__(self, "com_tool", as_vector("com_tool", self.T_body_tool.actInv(np.zeros(3)), 3))
+        object.__setattr__(self, "com_tool", as_vector("com_tool", self.T_body_tool.actInv(self.com_body.copy()), 3))
 
     def task_dynamics(self, T_world_tool: pin.SE3, twist_tool: np.ndarray) -> TaskDynamics:
         """Λ, μ, γ at the tool frame for the body at this pose and body twist (tool frame)."""

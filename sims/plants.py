@@ -124,6 +124,8 @@ class RigidBodyPlant:
         environment: ToolWrenchField = _no_tool_wrench,
         max_substep: float = 1e-3,
     ) -> None:
+        if np.any(body.com_body != 0):
+            raise ConfigurationError("RigidBodyPlant integrates Newton–Euler at the CoM: give it a RigidBody whose body frame is at the CoM")
         self.body = body
         self.environment = environment
         self.max_substep = max_substep

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 from conftest import random_pose
 
 from platforms.rigid_body import RigidBody
@@ -15,14 +16,17 @@ def _free_flyer_at_tool(body: RigidBody) -> tuple[pin.Model, pin.Data]:
     """A Pinocchio free-flyer whose joint frame is the tool frame, with the body attached."""
     model = pin.Model()
     joint = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "tool")
-    model.appendBodyToJoint(joint, pin.Inertia(body.mass, np.zeros(3), body.inertia_com), body.T_body_tool.inverse())
+    model.appendBodyToJoint(joint, pin.Inertia(body.mass, body.com_body.copy(), body.inertia_com), body.T_body_tool.inverse())
     model.gravity = pin.Motion(np.r_[body.gravity_world, np.zeros(3)])
     return model, model.createData()
 
 
-def test_task_dynamics_equal_rnea(rng) -> None:
+OFFSET_COM_BODY = RigidBody(2.5, np.diag((0.03, 0.05, 0.04)), pin.SE3(pin.rpy.rpyToMatrix(0.1, 0.4, -0.2), np.array((0.3, 0.02, -0.05))), com_body=np.array((0.01, -0.02, 0.03)))
+
+
+@pytest.mark.parametrize("body", [core.RIGID_BODY, OFFSET_COM_BODY], ids=["com-frame", "offset-com"])
+def test_task_dynamics_equal_rnea(rng, body) -> None:
     """Λ a + μ + γ equals RNEA(q, v, a) of a free flyer at the tool (body twists, local frame)."""
-    body = core.RIGID_BODY
     model, data = _free_flyer_at_tool(body)
     for _ in range(20):
         T = random_pose(rng)

@@ -1,0 +1,97 @@
+"""Control allocation: a body wrench → six rotor thrusts within [0, f_max].
+
+Exact when feasible: f = A⁻¹ W (A is square and well conditioned for ±30° alternating tilts).
+Otherwise, and always with failed rotors, a box-constrained QP solved by DAQP:
+
+    min_f  ½ ‖S (A f − W)‖² + ½ ε ‖f‖²   s.t.  0 ≤ f_i ≤ f_max,i   (f_i = 0 for failed rotors)
+
+with S = diag(s) the priority: by default torque first (s = 100), then the vertical force and the
+interaction (probe) axis (s = 10), and the lateral force last (s = 1), so an infeasible demand
+gives up tangential force before attitude or the contact force. ε = 1e-6 keeps the QP strictly
+convex when rotors fail. The result says which bounds are active.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import daqp
+import numpy as np
+
+from interaction.errors import ConfigurationError
+from platforms.hexarotor.model import HexarotorModel
+
+DEFAULT_PRIORITY = np.array((10.0, 1.0, 10.0, 100.0, 100.0, 100.0))
+"""s for (f_x, f_y, f_z, τ_x, τ_y, τ_z) in the body frame: torque, then f_z and f_x (probe axis), then f_y."""
+
+
+class Allocation(NamedTuple):
+    """The allocator's answer.
+
+    Attributes:
+        thrusts: f, one per rotor [N].
+        wrench: A f, the body wrench actually produced (about the body origin) [N, N·m].
+        saturated: True when the demand was infeasible (the QP ran and some bound is active).
+        at_lower: indices of rotors at 0 N.
+        at_upper: indices of rotors at f_max.
+    """
+
+    thrusts: np.ndarray
+    wrench: np.ndarray
+    saturated: bool
+    at_lower: tuple[int, ...]
+    at_upper: tuple[int, ...]
+
+
+class Allocator:
+    """Allocates body wrenches to rotor thrusts (see the module docstring).
+
+    Args:
+        model: the vehicle.
+        priority: s, weights of the wrench components when the demand is infeasible.
+        failed_rotors: indices of rotors that produce no thrust.
+    """
+
+    def __init__(self, model: HexarotorModel, *, priority: np.ndarray = DEFAULT_PRIORITY, failed_rotors: tuple[int, ...] = ()) -> None:
+        n = model.rotor_count
+        if any(not 0 <= i < n for i in failed_rotors):
+            raise ConfigurationError(f"failed rotor indices must be in 0..{n - 1}, got {failed_rotors}")
+        priority = np.asarray(priority, dtype=float)
+        if priority.shape != (6,) or np.any(priority <= 0):
+            raise ConfigurationError(f"priority must be 6 positive weights, got {priority.tolist()}")
+        self.model = model
+        self.failed_rotors = tuple(sorted(failed_rotors))
+        self.A = model.allocation
+        self._A_inv = np.linalg.inv(self.A) if not failed_rotors else None
+        weighted = priority[:, None] * self.A
+        self._H = weighted.T @ weighted + 1e-6 * np.eye(n)
+        self._AtS2 = weighted.T * priority
+        self._upper = model.thrust_max.astype(float).copy()
+        self._upper[list(self.failed_rotors)] = 0.0
+        self._lower = np.zeros(n)
+        self._no_constraints = np.zeros((0, n))
+
+    @property
+    def lost_directions(self) -> np.ndarray:
+        """Unit body wrenches the working rotors cannot produce at all (columns; empty if none)."""
+        working = [i for i in range(self.model.rotor_count) if i not in self.failed_rotors]
+        u, s, _ = np.linalg.svd(self.A[:, working])
+        rank = int(np.sum(s > 1e-9 * s[0]))
+        return u[:, rank:]
+
+    def allocate(self, wrench_body: np.ndarray) -> Allocation:
+        """Thrusts for a body wrench (about the body origin, body frame)."""
+        if wrench_body.shape != (6,):
+            raise ConfigurationError(f"wrench_body must have shape (6,), got {wrench_body.shape}")
+        if self._A_inv is not None:
+            thrusts = self._A_inv @ wrench_body
+            if np.all(thrusts >= 0.0) and np.all(thrusts <= self._upper):
+                return Allocation(thrusts, wrench_body.copy(), False, (), ())
+        thrusts, _, exitflag, _ = daqp.solve(self._H, -(self._AtS2 @ wrench_body), self._no_constraints, self._upper, self._lower)
+        if exitflag < 1:
+            raise ConfigurationError(f"DAQP failed (exit flag {exitflag}) on the box QP for wrench {wrench_body.tolist()}")
+        thrusts = np.clip(thrusts, self._lower, self._upper)
+        tolerance = 1e-7 * self._upper.max()
+        at_lower = tuple(int(i) for i in np.flatnonzero(thrusts <= self._lower + tolerance))
+        at_upper = tuple(int(i) for i in np.flatnonzero((thrusts >= self._upper - tolerance) & (self._upper > 0)))
+        return Allocation(thrusts, self.A @ thrusts, True, at_lower, at_upper)

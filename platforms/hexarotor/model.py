@@ -1,0 +1,99 @@
+"""The hexarotor's geometry and mass properties, read from its MJCF (the one source of truth).
+
+Pinocchio builds the vehicle from the MJCF (free-flyer root, the probe merged into it), which gives
+the mass, centre of mass and inertia and, from the sites, the rotor placements and the probe tip.
+The actuators' gears (thrust along the rotor site's z, reaction torque ∓k_m f about it) and
+thrust ranges come from the MJCF's <general> actuators.
+
+Allocation (body frame FLU, wrenches about the body origin, (f, τ) order): rotor i with thrust
+f_i ∈ [0, f_max] along n_i at p_i adds f_i (n_i, p_i × n_i + c_i n_i), c_i = ∓k_m, so
+W = A f with A = [n_i ; p_i × n_i + c_i n_i] (6 × 6).
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ElementTree
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from interaction.errors import ConfigurationError
+from platforms.rigid_body import RigidBody
+
+HEXAROTOR_MJCF = Path(__file__).resolve().parents[2] / "sims" / "models" / "hexarotor.xml"
+
+
+@dataclass(frozen=True)
+class HexarotorModel:
+    """Immutable vehicle model.
+
+    Attributes:
+        rotor_positions: p_i in the body frame, (n, 3) [m].
+        rotor_axes: unit thrust axes n_i in the body frame, (n, 3).
+        reaction_coefficients: c_i with τ_reaction = c_i f_i n_i [m] (−k_m for CCW, +k_m for CW).
+        thrust_max: f_max per rotor [N].
+        allocation: A, 6 × n, body wrench about the body origin per newton of each rotor.
+        body: the rigid body (mass, CoM, inertia) with the probe tip as its tool frame.
+    """
+
+    rotor_positions: np.ndarray
+    rotor_axes: np.ndarray
+    reaction_coefficients: np.ndarray
+    thrust_max: np.ndarray
+    body: RigidBody
+    mjcf: Path = HEXAROTOR_MJCF
+    allocation: np.ndarray = field(init=False)
+
+    def __post_init__(self) -> None:
+        columns = [np.r_[n, np.cross(p, n) + c * n] for p, n, c in zip(self.rotor_positions, self.rotor_axes, self.reaction_coefficients)]
+        allocation = np.column_stack(columns)
+        allocation.setflags(write=False)
+        object.__setattr__(self, "allocation", allocation)
+
+    @property
+    def rotor_count(self) -> int:
+        return len(self.thrust_max)
+
+    @property
+    def mass(self) -> float:
+        return self.body.mass
+
+    @classmethod
+    def load(cls, mjcf: str | Path = HEXAROTOR_MJCF, tool_frame: str = "probe_tip") -> "HexarotorModel":
+        """Read rotors, thrust limits and mass properties from the MJCF."""
+        path = Path(mjcf)
+        model = pin.buildModelFromMJCF(str(path))
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, pin.neutral(model))
+        root = model.getJointId("root") if model.existJointName("root") else 1
+        T_world_body = data.oMi[root]
+        actuators = [a for a in ElementTree.parse(path).getroot().iter("general") if a.get("site", "").startswith("rotor")]
+        if not actuators:
+            raise ConfigurationError(f"{path.name}: no rotor actuators (<general site='rotor…'>)")
+        positions, axes, coefficients, limits = [], [], [], []
+        for actuator in actuators:
+            site = actuator.get("site")
+            if not model.existFrame(site):
+                raise ConfigurationError(f"{path.name}: actuator on unknown site {site!r}")
+            placement = T_world_body.actInv(data.oMf[model.getFrameId(site)])
+            gear = np.array([float(v) for v in actuator.get("gear").split()])
+            if np.any(gear[[0, 1, 3, 4]] != 0) or gear[2] != 1.0:
+                raise ConfigurationError(f"{path.name}: rotor {site} gear must be (0 0 1 0 0 ±k_m), got {gear.tolist()}")
+            positions.append(placement.translation.copy())
+            axes.append(placement.rotation[:, 2].copy())
+            coefficients.append(gear[5])
+            low, high = (float(v) for v in actuator.get("ctrlrange").split())
+            if low != 0.0 or high <= 0.0:
+                raise ConfigurationError(f"{path.name}: rotor {site} ctrlrange must be [0, f_max], got [{low}, {high}]")
+            limits.append(high)
+        inertia = model.inertias[root]
+        body = RigidBody(
+            inertia.mass,
+            inertia.inertia.copy(),
+            T_world_body.actInv(data.oMf[model.getFrameId(tool_frame)]),
+            gravity_world=model.gravity.linear.copy(),
+            com_body=inertia.lever.copy(),
+        )
+        return cls(np.array(positions), np.array(axes), np.array(coefficients), np.array(limits), body, path)

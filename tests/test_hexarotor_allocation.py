@@ -1,0 +1,100 @@
+"""Hexarotor geometry and allocation: against MuJoCo's actuator moment arms, exactness, bounds, priority."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from platforms.hexarotor import HEXAROTOR_MJCF, Allocator, HexarotorModel
+
+
+@pytest.fixture(scope="module")
+def hexarotor() -> HexarotorModel:
+    return HexarotorModel.load()
+
+
+def _mujoco_moment(model: mujoco.MjModel, data: mujoco.MjData) -> np.ndarray:
+    """Dense nu × nv actuator moment matrix from MuJoCo's sparse storage."""
+    moment = np.zeros((model.nu, model.nv))
+    for i in range(model.nu):
+        start, count = data.moment_rowadr[i], data.moment_rownnz[i]
+        moment[i, data.moment_colind[start : start + count]] = data.actuator_moment[start : start + count]
+    return moment
+
+
+def test_allocation_equals_mujoco_moment_arms(hexarotor) -> None:
+    """A (body frame, about the body origin) equals MuJoCo's actuator moments, any attitude (1e-9)."""
+    model = mujoco.MjModel.from_xml_path(str(HEXAROTOR_MJCF))
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        quat = rng.normal(size=4)
+        data.qpos[3:7] = quat / np.linalg.norm(quat)
+        mujoco.mj_forward(model, data)
+        R = data.xmat[model.body("airframe").id].reshape(3, 3)
+        moment = _mujoco_moment(model, data)  # free joint: force in world axes, torque in body axes
+        np.testing.assert_allclose(R.T @ moment[:, :3].T, hexarotor.allocation[:3], atol=1e-9)
+        np.testing.assert_allclose(moment[:, 3:].T, hexarotor.allocation[3:], atol=1e-9)
+
+
+def _with_tilts(model: HexarotorModel, tilts: np.ndarray) -> HexarotorModel:
+    axes = []
+    for p, tilt in zip(model.rotor_positions, tilts):
+        radial = p / np.linalg.norm(p)
+        axes.append(pin.AngleAxis(tilt, radial).toRotationMatrix()[:, 2])
+    return HexarotorModel(model.rotor_positions, np.array(axes), model.reaction_coefficients, model.thrust_max, model.body)
+
+
+def test_alternating_tilt_is_well_conditioned(hexarotor) -> None:
+    """±30° alternating: cond(A) ≈ 5.8; same-sign 30°: ≈ 170; no tilt: rank 4 (not fully actuated)."""
+    alpha = np.radians(30.0)
+    assert np.linalg.cond(hexarotor.allocation) == pytest.approx(5.82, abs=0.05)
+    assert np.linalg.cond(_with_tilts(hexarotor, np.full(6, alpha)).allocation) > 150
+    assert np.linalg.matrix_rank(_with_tilts(hexarotor, np.zeros(6)).allocation, tol=1e-9) == 4
+    exact = _with_tilts(hexarotor, alpha * np.array((1, -1, 1, -1, 1, -1))).allocation
+    np.testing.assert_allclose(exact, hexarotor.allocation, atol=1e-6)  # the MJCF quaternions carry 9 digits
+
+
+def test_thrust_to_weight_after_tilt_loss(hexarotor) -> None:
+    """Six rotors' vertical thrust at f_max is at least twice the weight (cos 30° loss included)."""
+    vertical = np.sum(hexarotor.thrust_max * hexarotor.rotor_axes[:, 2])
+    assert vertical >= 2 * hexarotor.mass * 9.81
+
+
+@settings(max_examples=80, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1))
+def test_feasible_wrenches_are_reproduced_exactly(seed: int) -> None:
+    """For a wrench made from thrusts inside the box, A allocate(W) = W and nothing saturates."""
+    model = HexarotorModel.load()
+    allocator = Allocator(model)
+    thrusts = np.random.default_rng(seed).uniform(0.5, 14.5, 6)
+    wrench = model.allocation @ thrusts
+    result = allocator.allocate(wrench)
+    assert not result.saturated
+    np.testing.assert_allclose(model.allocation @ result.thrusts, wrench, atol=1e-9)
+
+
+def test_infeasible_demand_respects_bounds_and_priority(hexarotor) -> None:
+    """A lateral demand beyond reach: 0 ≤ f ≤ f_max, torque kept, lateral force given up first."""
+    allocator = Allocator(hexarotor)
+    demand = np.array((0.0, 40.0, hexarotor.mass * 9.81, 0.0, 0.0, 0.0))
+    result = allocator.allocate(demand)
+    assert result.saturated and (result.at_lower or result.at_upper)
+    assert np.all(result.thrusts >= 0) and np.all(result.thrusts <= hexarotor.thrust_max)
+    error = result.wrench - demand
+    assert np.max(np.abs(error[3:])) < 0.05 * np.max(np.abs(error[:3]))  # torque error ≪ force error
+    assert abs(error[1]) > abs(error[2])  # lateral force is what gives
+
+
+def test_failed_rotor_gets_no_thrust_and_one_direction_is_lost(hexarotor) -> None:
+    """Rotor 2 out: its thrust is 0, the other five span 5 of the 6 wrench directions."""
+    allocator = Allocator(hexarotor, failed_rotors=(2,))
+    result = allocator.allocate(np.array((0.0, 0.0, hexarotor.mass * 9.81, 0.0, 0.0, 0.0)))
+    assert result.thrusts[2] == 0.0 and 2 in result.at_lower
+    lost = allocator.lost_directions
+    assert lost.shape == (6, 1)
+    np.testing.assert_allclose(lost[:, 0] @ np.delete(hexarotor.allocation, 2, axis=1), 0.0, atol=1e-9)
