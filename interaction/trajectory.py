@@ -1,4 +1,4 @@
-"""Reference trajectories: a minimum-jerk move along the SE(3) geodesic between two poses."""
+"""Reference shapers: a minimum-jerk move along the SE(3) geodesic; a guarded force set point."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pinocchio as pin
 
 from interaction.errors import ConfigurationError
-from interaction.types import PoseReference
+from interaction.types import PoseReference, ToolState
 
 
 def min_jerk(phase: float) -> tuple[float, float, float]:
@@ -42,3 +42,28 @@ class GeodesicMove:
         if phase >= 1.0 or phase <= 0.0:
             return PoseReference(self.T_start * pin.exp6(s * self.screw))
         return PoseReference(self.T_start * pin.exp6(s * self.screw), (ds / self.duration) * self.screw, (dds / self.duration**2) * self.screw)
+
+
+class ContactSeekingForce:
+    """The force set point of a guarded approach: a small search force until contact is felt,
+    then a minimum-jerk ramp to the target (as force-controlled robots approach a surface).
+
+    Args:
+        target: the normal force to hold [N].
+        search: the force pushing toward the surface before contact [N].
+        threshold: measured normal force that counts as contact [N].
+        ramp: duration of the ramp from ``search`` to ``target`` [s].
+    """
+
+    def __init__(self, target: float, *, search: float = 2.0, threshold: float = 1.0, ramp: float = 0.15) -> None:
+        self.target, self.search, self.threshold, self.ramp = target, search, threshold, ramp
+        self.contact_time: float | None = None
+
+    def wrench(self, tool: ToolState, t: float) -> np.ndarray:
+        """F_d along the tool's z axis (into the surface), from the tool's F/T reading."""
+        if self.contact_time is None and -tool.wrench_ext_tool[2] > self.threshold:
+            self.contact_time = t
+        force = self.search
+        if self.contact_time is not None:
+            force += (self.target - self.search) * min_jerk((t - self.contact_time) / self.ramp)[0]
+        return np.array((0.0, 0.0, force, 0.0, 0.0, 0.0))

@@ -1,11 +1,7 @@
 """The MuJoCo arm: scenes (free space, table, board), the plant, its F/T sensor, servo and hand.
 
-Scenes are built from code on top of ``models/ur5e.xml`` with ``mujoco.MjSpec``, so a test can
-choose the environment's stiffness. The table top and the board are plates on a slide joint along
-their normal with spring stiffness K_env and damping (the environment spring of seed 001), under
-gravity compensation; the tool tip meets them through a stiff contact (time constant 2 ms,
-impedance 0.99; the plate's contact parameters take priority over the tip's), so the
-environment compliance is K_env and not a by-product of the contact solver. ``stiffness=math.inf`` welds the plate instead (a rigid surface, contact compliance only).
+Scenes are built from code on top of ``models/ur5e.xml`` with ``mujoco.MjSpec`` and the plates
+of :mod:`sims.surfaces`, so a test can choose the environment's stiffness.
 """
 
 from __future__ import annotations
@@ -20,49 +16,13 @@ import pinocchio as pin
 
 from interaction.errors import ConfigurationError
 from platforms.arm.model import ARM_MJCF, ArmModel, ArmState
+from sims.ft_sensor import ForceTorqueSensor
+from sims.surfaces import Surface, add_surface
 
-TOOL_INERTIA_FT = pin.Inertia(0.2, np.array((0.0, 0.0, 0.03)), np.diag((1e-4, 1e-4, 5e-5)))
-"""The tool's spatial inertia about the F/T site, in its frame (the MJCF's tool body)."""
-TIP_IN_FT = pin.SE3(np.eye(3), np.array((0.0, 0.0, 0.06)))  # tool tip in the F/T site frame
-
-
-@dataclass(frozen=True)
-class Surface:
-    """A plate the tool can touch.
-
-    Attributes:
-        kind: "table" (horizontal, normal +z) or "board" (vertical, normal ±x).
-        face: a point of the contact face, world frame [m].
-        normal: unit outward normal of the face, world frame.
-        stiffness: K_env of the plate's mounting spring along the normal [N/m]; inf: rigid.
-        damping: damping of the mounting [N·s/m]; None: critical for the plate's mass.
-        mass: the plate's mass [kg].
-        contact_timeconst: solref time constant of the tip contact [s] (≥ 2 physics steps).
-        friction: sliding friction coefficient of the tip contact.
-    """
-
-    kind: str
-    face: tuple[float, float, float]
-    normal: tuple[float, float, float]
-    stiffness: float = 5000.0
-    damping: float | None = None
-    contact_timeconst: float = 0.002
-    friction: float = 0.2
-    mass: float = 2.0
-
-    @property
-    def mount_damping(self) -> float:
-        return 2.0 * math.sqrt(self.stiffness * self.mass) if self.damping is None else self.damping
-
-
-def table(height: float = 0.35, *, stiffness: float = 5000.0, damping: float | None = None, friction: float = 0.2, contact_timeconst: float = 0.002) -> Surface:
-    """A horizontal table top at ``height`` [m] under the arm's home tool position."""
-    return Surface("table", (-0.49, -0.13, height), (0.0, 0.0, 1.0), stiffness, damping, contact_timeconst, friction)
-
-
-def board(x: float = -0.75, *, stiffness: float = 5000.0, damping: float | None = None, friction: float = 0.0, contact_timeconst: float = 0.002) -> Surface:
-    """A vertical board facing the arm (normal +x) at ``x`` [m]; frictionless by default (the eraser of seed 002)."""
-    return Surface("board", (x, -0.13, 0.45), (1.0, 0.0, 0.0), stiffness, damping, contact_timeconst, friction)
+TOOL_SENSOR = ForceTorqueSensor(
+    tool_inertia=pin.Inertia(0.2, np.array((0.0, 0.0, 0.03)), np.diag((1e-4, 1e-4, 5e-5))),  # the MJCF's tool body
+    T_sensor_tip=pin.SE3(np.eye(3), np.array((0.0, 0.0, 0.06))),
+)
 
 
 def build_arm_model(surface: Surface | None = None, *, timestep: float = 0.0005) -> mujoco.MjModel:
@@ -70,30 +30,7 @@ def build_arm_model(surface: Surface | None = None, *, timestep: float = 0.0005)
     spec = mujoco.MjSpec.from_file(str(ARM_MJCF))
     spec.option.timestep = timestep
     if surface is not None:
-        if surface.contact_timeconst < 2 * timestep:
-            raise ConfigurationError(f"contact_timeconst {surface.contact_timeconst} s must be at least two physics steps ({2 * timestep} s)")
-        normal = np.array(surface.normal, dtype=float)
-        thickness = 0.02
-        plate = spec.worldbody.add_body(name="plate", pos=list(np.array(surface.face) - thickness * normal), gravcomp=1.0)
-        plate.explicitinertial = True
-        plate.mass = surface.mass
-        plate.inertia = [1e-3, 1e-3, 1e-3]
-        if math.isfinite(surface.stiffness):
-            plate.add_joint(name="plate_normal", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=list(normal), stiffness=surface.stiffness, damping=surface.mount_damping)
-        half = [0.3, 0.3, thickness] if surface.kind == "table" else [thickness, 0.3, 0.3]
-        plate.add_geom(
-            name="plate_geom",
-            type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=half,
-            contype=1,
-            conaffinity=1,
-            friction=[surface.friction, 0.005, 0.0001],
-            condim=3 if surface.friction > 0 else 1,  # frictionless: a normal-only contact
-            priority=1,  # the plate's friction governs its contacts (MuJoCo would take the max)
-            solref=[surface.contact_timeconst, 1.0],
-            solimp=[0.99, 0.99, 0.001, 0.5, 2.0],
-            rgba=[0.6, 0.5, 0.4, 1.0],
-        )
+        add_surface(spec, surface, timestep)
     return spec.compile()
 
 
@@ -185,23 +122,18 @@ class ArmSim:
         return ArmState(self.data.qpos[:n].copy(), self.data.qvel[:n].copy(), self.wrench_ext_tool(), self.data.qacc[:n].copy())
 
     def wrench_ext_tool(self) -> np.ndarray:
-        """Environment's wrench on the tool, about the tip, tip frame, from the F/T sensor.
-
-        The sensor reports the wrench W_s the flange exerts on the tool at ``ft_site``. The F/T
-        driver compensates the tool's gravity and inertia (as IMU-equipped sensors do), with the
-        tool's Newton–Euler equation at the sensor frame, gravity entering as an acceleration:
-        W_ext = I (a − a_g) + v ×* (I v) − W_s, a_g = (Rᵀ g, 0), the acceleration taken from the
-        last physics step; then it moves the wrench to the tip.
-        """
+        """Environment's wrench on the tool, about the tip, tip frame, from the F/T sensor (see
+        :class:`~sims.ft_sensor.ForceTorqueSensor`; accelerations from the last physics step)."""
         n = self.nv_arm
         kin, kin_data, fid = self._kinematics.pinocchio, self._kinematics_data, self._kinematics.ft_frame_id
         pin.forwardKinematics(kin, kin_data, self.data.qpos[:n], self.data.qvel[:n], self.data.qacc[:n])
-        twist = pin.getFrameVelocity(kin, kin_data, fid, pin.LOCAL)
-        accel = pin.getFrameAcceleration(kin, kin_data, fid, pin.LOCAL)
-        R = self.data.site_xmat[self._site_ft].reshape(3, 3)
-        accel_gravity = pin.Motion(R.T @ self.model.opt.gravity, np.zeros(3))
-        tool_wrench = TOOL_INERTIA_FT * (accel - accel_gravity) + twist.cross(TOOL_INERTIA_FT * twist)
-        return TIP_IN_FT.actInv(tool_wrench - pin.Force(self.data.sensordata[self._ft_slice])).vector
+        return TOOL_SENSOR.wrench_at_tip(
+            self.data.sensordata[self._ft_slice],
+            pin.getFrameVelocity(kin, kin_data, fid, pin.LOCAL),
+            pin.getFrameAcceleration(kin, kin_data, fid, pin.LOCAL),
+            self.data.site_xmat[self._site_ft].reshape(3, 3),
+            self.model.opt.gravity,
+        )
 
     def contact_force_world(self) -> np.ndarray:
         """Ground truth: total contact force on the tool tip geom, world frame [N]."""

@@ -71,7 +71,7 @@ def test_feasible_wrenches_are_reproduced_exactly(seed: int) -> None:
     """For a wrench made from thrusts inside the box, A allocate(W) = W and nothing saturates."""
     model = HexarotorModel.load()
     allocator = Allocator(model)
-    thrusts = np.random.default_rng(seed).uniform(0.5, 14.5, 6)
+    thrusts = np.random.default_rng(seed).uniform(0.5, 19.5, 6)
     wrench = model.allocation @ thrusts
     result = allocator.allocate(wrench)
     assert not result.saturated

@@ -8,8 +8,9 @@
   (in FRD this is PX4's (sin a sin psi, sin a cos psi, -cos a)). Even rotors spin CCW seen from
   above (reaction torque -k_m f n), odd rotors CW (+k_m f n), k_m = 0.016 m.
   Each rotor is a site-transmission actuator: force f along the site z axis and torque
-  -/+k_m f about it, with first-order rotor dynamics (filter, 30 ms) and thrust in [0, 15] N:
-  6 x 15 N x cos 30 deg = 78 N against 34.3 N of weight, thrust-to-weight 2.3 after the tilt loss.
+  -/+k_m f about it, with first-order rotor dynamics (filter, 30 ms) and thrust in [0, 20] N:
+  6 x 20 N x cos 30 deg = 104 N against 34.3 N of weight: thrust-to-weight 3.0 after the tilt loss, which
+  leaves margin for a 20 deg tilted hover (the most loaded rotors then need 14.8 N).
   Mass 3.5 kg (airframe 3.4 kg + probe 0.1 kg), explicit inertia. The probe points forward along
   body x; its 6-axis F/T sensor sits at its base (site "ft_site"); its contact tip is the
   interaction frame "probe_tip", whose z axis points along the probe. Only the tip collides.
@@ -53,12 +54,12 @@
   </worldbody>
 
   <actuator>
-    <general name="rotor0" site="rotor0" gear="0 0 1 0 0 -0.016" dyntype="filter" dynprm="0.03" ctrlrange="0 15"/>  <!-- CCW, tilt +30 deg -->
-    <general name="rotor1" site="rotor1" gear="0 0 1 0 0 0.016" dyntype="filter" dynprm="0.03" ctrlrange="0 15"/>  <!-- CW, tilt -30 deg -->
-    <general name="rotor2" site="rotor2" gear="0 0 1 0 0 -0.016" dyntype="filter" dynprm="0.03" ctrlrange="0 15"/>  <!-- CCW, tilt +30 deg -->
-    <general name="rotor3" site="rotor3" gear="0 0 1 0 0 0.016" dyntype="filter" dynprm="0.03" ctrlrange="0 15"/>  <!-- CW, tilt -30 deg -->
-    <general name="rotor4" site="rotor4" gear="0 0 1 0 0 -0.016" dyntype="filter" dynprm="0.03" ctrlrange="0 15"/>  <!-- CCW, tilt +30 deg -->
-    <general name="rotor5" site="rotor5" gear="0 0 1 0 0 0.016" dyntype="filter" dynprm="0.03" ctrlrange="0 15"/>  <!-- CW, tilt -30 deg -->
+    <general name="rotor0" site="rotor0" gear="0 0 1 0 0 -0.016" dyntype="filter" dynprm="0.03" ctrlrange="0 20"/>  <!-- CCW, tilt +30 deg -->
+    <general name="rotor1" site="rotor1" gear="0 0 1 0 0 0.016" dyntype="filter" dynprm="0.03" ctrlrange="0 20"/>  <!-- CW, tilt -30 deg -->
+    <general name="rotor2" site="rotor2" gear="0 0 1 0 0 -0.016" dyntype="filter" dynprm="0.03" ctrlrange="0 20"/>  <!-- CCW, tilt +30 deg -->
+    <general name="rotor3" site="rotor3" gear="0 0 1 0 0 0.016" dyntype="filter" dynprm="0.03" ctrlrange="0 20"/>  <!-- CW, tilt -30 deg -->
+    <general name="rotor4" site="rotor4" gear="0 0 1 0 0 -0.016" dyntype="filter" dynprm="0.03" ctrlrange="0 20"/>  <!-- CCW, tilt +30 deg -->
+    <general name="rotor5" site="rotor5" gear="0 0 1 0 0 0.016" dyntype="filter" dynprm="0.03" ctrlrange="0 20"/>  <!-- CW, tilt -30 deg -->
   </actuator>
 
   <sensor>

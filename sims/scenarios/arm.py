@@ -27,13 +27,14 @@ from interaction import (
     WrenchCommand,
     WrenchLimits,
 )
-from interaction.trajectory import GeodesicMove, min_jerk
+from interaction.trajectory import ContactSeekingForce, GeodesicMove
 from interaction.admittance import ExactMassSpringDamper
 from interaction.types import JointDynamics, TaskDynamics
 from platforms.arm import ArmModel, ArmTaskSpace, TorqueMap
 from platforms.arm.inverse_kinematics import ResolvedRate, solve_pose
 from platforms.arm.model import HOME
-from sims.arm import ArmSim, Surface, board, build_arm_model, table
+from sims.arm import ArmSim, build_arm_model
+from sims.surfaces import board, table
 from sims.identification import identify_least_squares, relative_error
 from sims.report import Metric, ScenarioReport, Table
 from sims.scenarios import RunOptions, register
@@ -337,31 +338,6 @@ def run_arm_admittance(options: RunOptions) -> ScenarioReport:
 # --------------------------------------------------------------------------------------------
 
 FORCE_TARGET = 10.0  # [N] the tool pushes on the table
-
-
-class ContactSeekingForce:
-    """The force set point of a guarded approach: a small search force until contact is felt,
-    then a minimum-jerk ramp to the target (as force-controlled robots approach a surface).
-
-    Args:
-        target: the normal force to hold [N].
-        search: the force pushing toward the surface before contact [N].
-        threshold: measured normal force that counts as contact [N].
-        ramp: duration of the ramp from ``search`` to ``target`` [s].
-    """
-
-    def __init__(self, target: float, *, search: float = 2.0, threshold: float = 1.0, ramp: float = 0.15) -> None:
-        self.target, self.search, self.threshold, self.ramp = target, search, threshold, ramp
-        self.contact_time: float | None = None
-
-    def wrench(self, tool: ToolState, t: float) -> np.ndarray:
-        """F_d along the tool's z axis (into the surface), from the tool's F/T reading."""
-        if self.contact_time is None and -tool.wrench_ext_tool[2] > self.threshold:
-            self.contact_time = t
-        force = self.search
-        if self.contact_time is not None:
-            force += (self.target - self.search) * min_jerk((t - self.contact_time) / self.ramp)[0]
-        return np.array((0.0, 0.0, force, 0.0, 0.0, 0.0))
 
 
 CONTACT_FORCE_GAINS = ForceGains(proportional=np.full(6, 1.0), integral=np.full(6, 20.0), damping=np.full(6, 600.0), contact_threshold=1.0)

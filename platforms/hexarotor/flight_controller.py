@@ -1,0 +1,108 @@
+"""The onboard flight controller a PX4-like stack runs on the vehicle: position → velocity →
+acceleration → force, attitude → torque, for a fully actuated airframe (body wrench out).
+
+Translation (world frame): a_cmd = a_d + K_v (v_d − v) + K_p (p_d − p) + K_i ∫(p_d − p) dt,
+f_world = m (a_cmd − g). Attitude: the geometric SO(3) controller of Lee, Leok & McClamroch (2010),
+e_R = ½ vee(R_dᵀ R − Rᵀ R_d), e_ω = ω − Rᵀ R_d ω_d,
+τ = −K_R e_R − K_ω e_ω + ω × J ω + J (Rᵀ R_d ω̇_d − ω̂ Rᵀ R_d ω_d). Because all six wrench
+components are actuated, position and attitude are set independently (a tilted hover is a
+setpoint, not a manoeuvre). The body wrench is taken about the body origin: the force acts at the
+centre of mass c, so τ_origin = τ + c × f_body.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from interaction.errors import ConfigurationError
+from interaction.spatial import cross3, vee_antisymmetric
+from platforms.hexarotor.model import HexarotorModel
+
+_ZERO3 = np.zeros(3)
+_ZERO3.setflags(write=False)
+
+
+@dataclass(frozen=True, slots=True)
+class FlightSetpoint:
+    """What the autopilot tracks (world frame for translation, body frame for rates).
+
+    Attributes:
+        position: p_d [m]; velocity: v_d [m/s]; accel: a_d [m/s²] (world frame).
+        attitude: R_d (world ← body).
+        angular_velocity: ω_d, body frame [rad/s]; angular_accel: ω̇_d [rad/s²].
+    """
+
+    position: np.ndarray
+    attitude: np.ndarray
+    velocity: np.ndarray = field(default_factory=lambda: _ZERO3)
+    accel: np.ndarray = field(default_factory=lambda: _ZERO3)
+    angular_velocity: np.ndarray = field(default_factory=lambda: _ZERO3)
+    angular_accel: np.ndarray = field(default_factory=lambda: _ZERO3)
+
+    @classmethod
+    def from_pose_reference(cls, reference, T_body_tool: pin.SE3) -> "FlightSetpoint":
+        """The body setpoint that puts the tool frame on a :class:`PoseReference` of the tool."""
+        T_world_body = reference.T_world_desired * T_body_tool.inverse()
+        twist_body = T_body_tool.act(pin.Motion(reference.twist_desired))
+        accel_body = T_body_tool.act(pin.Motion(reference.accel_desired))
+        R = T_world_body.rotation
+        v_body, w_body = twist_body.linear, twist_body.angular
+        # World-frame translational acceleration of the body origin: R (v̇ + ω × v).
+        return cls(T_world_body.translation.copy(), R.copy(), R @ v_body, R @ (accel_body.linear + np.cross(w_body, v_body)), w_body.copy(), accel_body.angular.copy())
+
+
+@dataclass(frozen=True)
+class FlightGains:
+    """Translational [1/s², 1/s, 1/s³] and rotational [1/s², 1/s] gains, scaled by m and J."""
+
+    position: float = 36.0
+    velocity: float = 12.0
+    integral: float = 8.0
+    attitude: float = 400.0
+    rate: float = 40.0
+    integral_limit: float = 0.5  # [m·s]
+
+    def __post_init__(self) -> None:
+        for name in ("position", "velocity", "attitude", "rate", "integral_limit"):
+            if not getattr(self, name) > 0:
+                raise ConfigurationError(f"FlightGains.{name} must be positive, got {getattr(self, name)}")
+        if self.integral < 0:
+            raise ConfigurationError(f"FlightGains.integral must be >= 0, got {self.integral}")
+
+
+class FlightController:
+    """The cascade of the module docstring, stepped at a fixed period; returns a body wrench."""
+
+    def __init__(self, model: HexarotorModel, *, period: float, gains: FlightGains | None = None) -> None:
+        self.model = model
+        self.period = float(period)
+        self.gains = gains or FlightGains()
+        self._mass = model.mass
+        self._inertia = model.body.inertia_com
+        self._com = model.body.com_body
+        self._gravity = model.body.gravity_world
+        self._integral = np.zeros(3)
+
+    def reset(self) -> None:
+        self._integral = np.zeros(3)
+
+    def wrench(self, T_world_body: pin.SE3, twist_body: np.ndarray, setpoint: FlightSetpoint) -> np.ndarray:
+        """Body wrench (f, τ) about the body origin, body frame."""
+        g = self.gains
+        R = T_world_body.rotation
+        position_error = setpoint.position - T_world_body.translation
+        velocity_world = R @ twist_body[:3]
+        self._integral = np.clip(self._integral + position_error * self.period, -g.integral_limit, g.integral_limit)
+        accel = setpoint.accel + g.velocity * (setpoint.velocity - velocity_world) + g.position * position_error + g.integral * self._integral
+        force_body = R.T @ (self._mass * (accel - self._gravity))
+        omega = twist_body[3:]
+        R_rel = R.T @ setpoint.attitude
+        attitude_error = vee_antisymmetric(R_rel.T)  # ½ vee(R_dᵀR − RᵀR_d), R_rel = RᵀR_d
+        omega_desired = R_rel @ setpoint.angular_velocity
+        rate_error = omega - omega_desired
+        J = self._inertia
+        torque = J @ (-g.attitude * attitude_error - g.rate * rate_error + R_rel @ setpoint.angular_accel - cross3(omega, omega_desired)) + cross3(omega, J @ omega)
+        return np.concatenate((force_body, torque + cross3(self._com, force_body)))

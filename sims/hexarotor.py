@@ -1,0 +1,145 @@
+"""The MuJoCo hexarotor: scenes (open air, a wall, wind), the plant and its F/T sensor.
+
+The plant applies linear aerodynamic drag −c_d v (world frame, at the centre of mass) and an
+optional wind force profile; rotor thrusts follow their commands through MuJoCo's first-order
+actuator filter (30 ms). A wall is a plate of :mod:`sims.surfaces` facing the vehicle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+
+from interaction.errors import ConfigurationError
+from platforms.hexarotor.model import HEXAROTOR_MJCF
+from sims.ft_sensor import ForceTorqueSensor
+from sims.surfaces import Surface, add_surface
+
+PROBE_SENSOR = ForceTorqueSensor(
+    tool_inertia=pin.Inertia(0.1, np.array((0.2, 0.0, 0.0)), np.diag((1e-5, 1.4e-3, 1.4e-3))),  # the MJCF's probe body
+    T_sensor_tip=pin.SE3(pin.rpy.rpyToMatrix(0.0, np.pi / 2, 0.0), np.array((0.41, 0.0, 0.0))),
+)
+DRAG = 0.3  # linear drag coefficient [N·s/m]
+
+
+def wall(x: float = 2.0, *, height: float = 1.5, stiffness: float = 5000.0, friction: float = 0.3, contact_timeconst: float = 0.01) -> Surface:
+    """A vertical wall at ``x`` [m] facing −x (the vehicle approaches from x < ``x``)."""
+    return Surface("wall", (x, 0.0, height), (-1.0, 0.0, 0.0), stiffness, None, contact_timeconst, friction)
+
+
+def build_hexarotor_model(surface: Surface | None = None, *, timestep: float = 0.001) -> mujoco.MjModel:
+    """Compile the hexarotor with an optional wall, from code."""
+    spec = mujoco.MjSpec.from_file(str(HEXAROTOR_MJCF))
+    spec.option.timestep = timestep
+    if surface is not None:
+        add_surface(spec, surface, timestep)
+    return spec.compile()
+
+
+@dataclass(frozen=True, slots=True)
+class VehicleState:
+    """Measured state: pose, body twist (v, ω) and spatial acceleration in the body frame, the F/T
+    wrench at the probe tip (tip frame), and the rotors' actual thrusts."""
+
+    T_world_body: pin.SE3
+    twist_body: np.ndarray
+    accel_body: np.ndarray
+    wrench_ext_tool: np.ndarray
+    thrusts: np.ndarray
+
+
+class HexSim:
+    """The simulated vehicle: thrust commands in, state out."""
+
+    def __init__(self, model: mujoco.MjModel, T_world_body: pin.SE3, *, drag: float = DRAG) -> None:
+        self.model = model
+        self.data = mujoco.MjData(model)
+        self.physics_period = float(model.opt.timestep)
+        self.drag = float(drag)
+        self._body = model.body("airframe").id
+        self._probe = model.body("probe").id
+        self._tip_site = model.site("probe_tip").id
+        self._ft_site = model.site("ft_site").id
+        self._tip_geom = model.geom("probe_tip_geom").id
+        adr = model.sensor("ft_force").adr[0]
+        if model.sensor("ft_torque").adr[0] != adr + 3:
+            raise ConfigurationError("the MJCF must declare ft_torque right after ft_force")
+        self._ft_slice = slice(adr, adr + 6)
+        self._T_body_ft = pin.SE3(np.eye(3), model.body_pos[self._probe].copy())
+        self.wind: Callable[[float], np.ndarray] | None = None
+        """Optional wind force profile t -> force at the CoM, world frame [N]."""
+        self.hand: Callable[[float], np.ndarray] | None = None
+        """Optional push t -> force on the probe tip, world frame [N] (a person's hand)."""
+        self.reset(T_world_body)
+
+    def reset(self, T_world_body: pin.SE3, thrusts: np.ndarray | None = None) -> None:
+        mujoco.mj_resetData(self.model, self.data)
+        quat = pin.Quaternion(T_world_body.rotation)
+        self.data.qpos[:7] = np.r_[T_world_body.translation, quat.w, quat.x, quat.y, quat.z]
+        if thrusts is not None:
+            self.data.act[:6] = thrusts
+            self.data.ctrl[:6] = thrusts
+        mujoco.mj_forward(self.model, self.data)
+
+    @property
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def _substeps(self, period: float) -> int:
+        n = round(period / self.physics_period)
+        if n < 1 or abs(n * self.physics_period - period) > 1e-9:
+            raise ConfigurationError(f"control period {period} s must be a whole multiple of the physics step {self.physics_period} s")
+        return n
+
+    def step(self, thrusts: np.ndarray, period: float) -> None:
+        """Hold rotor thrust commands for ``period`` seconds (clipped to [0, f_max] by MuJoCo)."""
+        for _ in range(self._substeps(period)):
+            self.data.ctrl[:6] = thrusts
+            velocity_world = self.data.qvel[:3]
+            force = -self.drag * velocity_world
+            if self.wind is not None:
+                force = force + np.asarray(self.wind(self.time))
+            self.data.xfrc_applied[self._body, :3] = force
+            if self.hand is not None:
+                push = np.asarray(self.hand(self.time), dtype=float)
+                self.data.xfrc_applied[self._probe, :3] = push
+                self.data.xfrc_applied[self._probe, 3:] = np.cross(self.data.site_xpos[self._tip_site] - self.data.xipos[self._probe], push)
+            mujoco.mj_step(self.model, self.data)
+
+    @property
+    def T_world_body(self) -> pin.SE3:
+        w, x, y, z = self.data.qpos[3:7]
+        return pin.SE3(pin.Quaternion(w, x, y, z).toRotationMatrix(), self.data.qpos[:3].copy())
+
+    def state(self) -> VehicleState:
+        """Pose, body twist and the F/T wrench at the probe tip (probe gravity/inertia compensated)."""
+        T = self.T_world_body
+        R = T.rotation
+        v_lin_world, omega_body = self.data.qvel[:3], self.data.qvel[3:6]
+        twist_body = np.r_[R.T @ v_lin_world, omega_body]
+        # MuJoCo free joint: linear acceleration in world, angular in body; the body's spatial
+        # acceleration (LOCAL) is (Rᵀ p̈ − ω × Rᵀ ṗ, ω̇).
+        accel_body = np.r_[R.T @ self.data.qacc[:3] - np.cross(omega_body, twist_body[:3]), self.data.qacc[3:6]]
+        twist_ft = self._T_body_ft.actInv(pin.Motion(twist_body))
+        accel_ft = self._T_body_ft.actInv(pin.Motion(accel_body))
+        wrench = PROBE_SENSOR.wrench_at_tip(self.data.sensordata[self._ft_slice], twist_ft, accel_ft, R, self.model.opt.gravity)
+        return VehicleState(T, twist_body, accel_body, wrench, self.data.act[:6].copy())
+
+    def contact_force_world(self) -> np.ndarray:
+        """Ground truth: total contact force on the probe tip, world frame [N]."""
+        total, wrench = np.zeros(3), np.zeros(6)
+        for i in range(self.data.ncon):
+            contact = self.data.contact[i]
+            if self._tip_geom not in (contact.geom1, contact.geom2):
+                continue
+            mujoco.mj_contactForce(self.model, self.data, i, wrench)
+            force_world = contact.frame.reshape(3, 3).T @ wrench[:3]
+            total += force_world if contact.geom2 == self._tip_geom else -force_world
+        return total
+
+    def tip_pose(self) -> pin.SE3:
+        return pin.SE3(self.data.site_xmat[self._tip_site].reshape(3, 3).copy(), self.data.site_xpos[self._tip_site].copy())

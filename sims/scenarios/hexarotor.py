@@ -1,0 +1,208 @@
+"""Scenarios on the MuJoCo tilted-rotor hexarotor: flight, the core's laws at the probe, contact."""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from interaction import Formulation, ImpedanceGains, PoseReference, SpatialImpedance, ToolState, WrenchCommand, WrenchLimits
+from interaction.trajectory import min_jerk
+from interaction.types import TaskDynamics
+from platforms.hexarotor import Allocation, Allocator, HexarotorModel
+from platforms.hexarotor.flight_controller import FlightController, FlightSetpoint
+from platforms.hexarotor.rotor_dynamics import RotorLagCompensation
+from sims.hexarotor import HexSim, VehicleState, build_hexarotor_model
+from sims.identification import identify_least_squares, relative_error
+from sims.report import Metric, ScenarioReport
+from sims.scenarios import RunOptions, register
+
+PERIOD = 0.002  # control period [s] (500 Hz); physics at 1 kHz
+HOVER = np.array((0.0, 0.0, 1.5))  # [m]
+ROTOR_TIME_CONSTANT = 0.03  # [s], the MJCF's actuator filter
+
+
+@functools.cache
+def vehicle() -> HexarotorModel:
+    return HexarotorModel.load()
+
+
+def new_sim(surface=None, T_world_body: pin.SE3 | None = None) -> HexSim:
+    """A vehicle in hover at ``T_world_body`` (level at HOVER by default), rotors at hover thrust."""
+    T = T_world_body or pin.SE3(np.eye(3), HOVER.copy())
+    sim = HexSim(build_hexarotor_model(surface), T)
+    hover = Allocator(vehicle()).allocate(np.r_[T.rotation.T @ np.array((0.0, 0.0, vehicle().mass * 9.81)), np.zeros(3)]).thrusts
+    sim.reset(T, hover)
+    return sim
+
+
+def tool_state(state: VehicleState) -> ToolState:
+    """The probe tip's measured state for the core's laws (tool frame quantities)."""
+    T_body_tool = vehicle().body.T_body_tool
+    Ad_tool_body = T_body_tool.inverse().action
+    return ToolState(state.T_world_body * T_body_tool, Ad_tool_body @ state.twist_body, state.wrench_ext_tool, Ad_tool_body @ state.accel_body)
+
+
+def body_wrench(wrench_tool: np.ndarray) -> np.ndarray:
+    """A wrench at the probe tip (tip frame) as the body wrench about the body origin."""
+    return vehicle().body.T_body_tool.act(pin.Force(wrench_tool)).vector
+
+
+class FlightLoop:
+    """One tick: measure → body wrench (flight controller or a core law at the tool) → allocate → rotors."""
+
+    def __init__(self, sim: HexSim, allocator: Allocator | None = None) -> None:
+        self.sim = sim
+        self.allocator = allocator or Allocator(vehicle())
+        self.flight = FlightController(vehicle(), period=PERIOD)
+        self.rotors = RotorLagCompensation(ROTOR_TIME_CONSTANT, PERIOD, vehicle().thrust_max)
+        self.last: Allocation | None = None
+
+    def fly(self, setpoint: FlightSetpoint) -> VehicleState:
+        state = self.sim.state()
+        self._apply(self.flight.wrench(state.T_world_body, state.twist_body, setpoint), state)
+        return state
+
+    def interact(self, law_step: Callable[[ToolState, TaskDynamics], WrenchCommand]) -> VehicleState:
+        state = self.sim.state()
+        tool = tool_state(state)
+        command = law_step(tool, vehicle().body.task_dynamics(tool.T_world_tool, tool.twist_tool))
+        self._apply(body_wrench(command.wrench), state)
+        return state
+
+    def _apply(self, wrench: np.ndarray, state: VehicleState) -> None:
+        self.last = self.allocator.allocate(wrench)
+        self.sim.step(self.rotors.command(self.last.thrusts, state.thrusts), PERIOD)
+
+
+def attitude_error_deg(R: np.ndarray, R_desired: np.ndarray) -> float:
+    return math.degrees(float(np.linalg.norm(pin.log3(R_desired.T @ R))))
+
+
+# --------------------------------------------------------------------------------------------
+# hex-hover-tilted and hex-pose-tracking: the onboard flight controller
+# --------------------------------------------------------------------------------------------
+
+
+def tilted_hover(duration: float = 5.0, settle: float = 2.5, recorder=None) -> dict[str, float]:
+    """Hold HOVER at 10° roll, 20° pitch (full actuation: no translation needed to tilt)."""
+    sim = new_sim()
+    loop = FlightLoop(sim)
+    attitude = pin.rpy.rpyToMatrix(math.radians(10.0), math.radians(20.0), 0.0)
+    setpoint = FlightSetpoint(HOVER.copy(), attitude)
+    position_max = attitude_max = 0.0
+    saturated = 0
+    for k in range(int(round(duration / PERIOD))):
+        state = loop.fly(setpoint)
+        saturated += loop.last.saturated
+        if sim.time >= settle:
+            position_max = max(position_max, float(np.linalg.norm(state.T_world_body.translation - HOVER)))
+            attitude_max = max(attitude_max, attitude_error_deg(state.T_world_body.rotation, attitude))
+        if recorder is not None and k % 5 == 0:
+            recorder.log("hex_hover_tilted/position_error", sim.time, state.T_world_body.translation - HOVER)
+            recorder.log("hex_hover_tilted/rotor_thrusts", sim.time, state.thrusts)
+    return {"position_error_max": position_max, "attitude_error_max": attitude_max, "max_thrust": float(np.max(sim.data.act[:6])), "saturated_ticks": saturated}
+
+
+@register("hex-hover-tilted", "Fully actuated hover at 20° pitch and 10° roll on the onboard flight controller")
+def run_hex_hover_tilted(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("hex-hover-tilted")
+    result = tilted_hover(options.duration or 5.0, recorder=options.recorder)
+    report.metrics += [
+        Metric.at_most("position_error_max_m", result["position_error_max"], 0.01, "m"),
+        Metric.at_most("attitude_error_max_deg", result["attitude_error_max"], 0.5, "deg"),
+        Metric.reported("rotor_thrust_max_N", result["max_thrust"], "N"),
+    ]
+    report.notes.append("errors are taken after 2.5 s of settling from level hover")
+    options.recorder.save()
+    return report
+
+
+def pose_tracking(duration: float = 6.0, move_time: float = 4.0, recorder=None) -> dict[str, float]:
+    """Translate 1 m along x while yawing 30°, minimum-jerk over ``move_time``, then hold."""
+    sim = new_sim()
+    loop = FlightLoop(sim)
+    distance, yaw = np.array((1.0, 0.0, 0.0)), math.radians(30.0)
+    position_errors, attitude_errors = [], []
+    for k in range(int(round(duration / PERIOD))):
+        s, ds, dds = min_jerk(sim.time / move_time)
+        rate, accel = ds / move_time, dds / move_time**2
+        setpoint = FlightSetpoint(
+            HOVER + s * distance,
+            pin.rpy.rpyToMatrix(0.0, 0.0, s * yaw),
+            rate * distance if sim.time < move_time else np.zeros(3),
+            accel * distance if sim.time < move_time else np.zeros(3),
+            np.array((0.0, 0.0, rate * yaw if sim.time < move_time else 0.0)),
+            np.array((0.0, 0.0, accel * yaw if sim.time < move_time else 0.0)),
+        )
+        state = loop.fly(setpoint)
+        position_errors.append(np.linalg.norm(state.T_world_body.translation - setpoint.position))
+        attitude_errors.append(attitude_error_deg(state.T_world_body.rotation, setpoint.attitude))
+        if recorder is not None and k % 5 == 0:
+            recorder.log("hex_pose_tracking/position", sim.time, state.T_world_body.translation)
+            recorder.log("hex_pose_tracking/position_error", sim.time, position_errors[-1])
+    return {"position_rmse": float(np.sqrt(np.mean(np.square(position_errors)))), "attitude_rmse": float(np.sqrt(np.mean(np.square(attitude_errors))))}
+
+
+@register("hex-pose-tracking", "Translate 1 m while yawing 30° (minimum jerk, 4 s) on the onboard flight controller")
+def run_hex_pose_tracking(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("hex-pose-tracking")
+    result = pose_tracking(options.duration or 6.0, recorder=options.recorder)
+    report.metrics += [
+        Metric.at_most("position_rmse_m", result["position_rmse"], 0.005, "m"),
+        Metric.at_most("attitude_rmse_deg", result["attitude_rmse"], 1.5, "deg"),
+    ]
+    options.recorder.save()
+    return report
+
+
+# --------------------------------------------------------------------------------------------
+# hex-impedance: the core's 6-D impedance at the probe tip, identified from a push
+# --------------------------------------------------------------------------------------------
+
+HEX_IMPEDANCE_GAINS = ImpedanceGains.critically_damped(
+    stiffness=np.r_[np.full(3, 40.0), np.full(3, 4.0)],  # [N/m, N·m/rad]
+    inertia=np.r_[np.full(3, 2.0), np.full(3, 0.1)],  # [kg, kg·m²]
+    damping_ratio=0.3,
+)
+
+
+def impedance_push(duration: float = 5.0, recorder=None) -> tuple[float, float, float]:
+    """A half-sine 4 N push along the probe on the hovering vehicle; least-squares m, b, k (tool z)."""
+    sim = new_sim()
+    loop = FlightLoop(sim)
+    reference = PoseReference(sim.T_world_body * vehicle().body.T_body_tool)
+    law = SpatialImpedance(HEX_IMPEDANCE_GAINS, formulation=Formulation.TASK_DYNAMICS)  # the allocation is the limit
+    direction = reference.T_world_desired.rotation[:, 2]
+
+    def push(t: float) -> np.ndarray:
+        phase = (t - 0.2) / 0.6
+        return 4.0 * math.sin(math.pi * phase) * direction if 0 <= phase <= 1 else np.zeros(3)
+
+    sim.hand = push
+    rows = []
+    for k in range(int(round(duration / PERIOD))):
+        state = loop.interact(lambda tool, dynamics: law.step(tool, reference, dynamics))
+        tool = tool_state(sim.state())
+        error = pin.log6(reference.T_world_desired.actInv(tool.T_world_tool)).vector
+        force = tool.T_world_tool.rotation.T @ push(sim.time)
+        rows.append((tool.accel_tool[2], tool.twist_tool[2], error[2], force[2]))
+        if recorder is not None and k % 5 == 0:
+            recorder.log("hex_impedance/error", sim.time, error)
+    rows = np.array(rows)
+    fit = identify_least_squares(rows[:, 0], rows[:, 1], rows[:, 2], rows[:, 3])
+    return fit.mass, fit.damping, fit.stiffness
+
+
+@register("hex-impedance", "The core's 6-D impedance at the probe tip in free flight: inertia, damping, stiffness from a push")
+def run_hex_impedance(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("hex-impedance")
+    identified = impedance_push(options.duration or 5.0, options.recorder)
+    g = HEX_IMPEDANCE_GAINS
+    for name, value, target in zip(("inertia", "damping", "stiffness"), identified, (g.inertia[2, 2], g.damping[2, 2], g.stiffness[2, 2])):
+        report.metrics.append(Metric.at_most(f"{name}_rel_error", relative_error(value, target), 0.05, "1"))
+    options.recorder.save()
+    return report
