@@ -35,6 +35,7 @@ def build_hexarotor_model(surface: Surface | None = None, *, timestep: float = 0
     """Compile the hexarotor with an optional wall, from code."""
     spec = mujoco.MjSpec.from_file(str(HEXAROTOR_MJCF))
     spec.option.timestep = timestep
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC  # the pyramidal cone chattered in sliding contact
     if surface is not None:
         add_surface(spec, surface, timestep)
     return spec.compile()

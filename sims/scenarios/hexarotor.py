@@ -9,13 +9,13 @@ from typing import Callable
 import numpy as np
 import pinocchio as pin
 
-from interaction import Formulation, ImpedanceGains, PoseReference, SpatialImpedance, ToolState, WrenchCommand, WrenchLimits
-from interaction.trajectory import min_jerk
+from interaction import ForceGains, Formulation, HybridMotionForce, ImpedanceGains, MotionGains, PoseReference, SpatialImpedance, ToolState, WrenchCommand
+from interaction.trajectory import ContactSeekingForce, GeodesicMove, min_jerk
 from interaction.types import TaskDynamics
 from platforms.hexarotor import Allocation, Allocator, HexarotorModel
 from platforms.hexarotor.flight_controller import FlightController, FlightSetpoint
 from platforms.hexarotor.rotor_dynamics import RotorLagCompensation
-from sims.hexarotor import HexSim, VehicleState, build_hexarotor_model
+from sims.hexarotor import HexSim, VehicleState, build_hexarotor_model, wall
 from sims.identification import identify_least_squares, relative_error
 from sims.report import Metric, ScenarioReport
 from sims.scenarios import RunOptions, register
@@ -204,5 +204,112 @@ def run_hex_impedance(options: RunOptions) -> ScenarioReport:
     g = HEX_IMPEDANCE_GAINS
     for name, value, target in zip(("inertia", "damping", "stiffness"), identified, (g.inertia[2, 2], g.damping[2, 2], g.stiffness[2, 2])):
         report.metrics.append(Metric.at_most(f"{name}_rel_error", relative_error(value, target), 0.05, "1"))
+    options.recorder.save()
+    return report
+
+
+# --------------------------------------------------------------------------------------------
+# hex-wall-contact: approach, touch, hold 5 N for 10 s, slide 0.3 m, retreat (hybrid at the probe)
+# --------------------------------------------------------------------------------------------
+
+WALL_FRICTION = 0.3
+WALL_X = 2.0  # [m]
+WALL_FORCE = 5.0  # [N]
+WALL_FORCE_GAINS = ForceGains(proportional=np.full(6, 1.0), integral=np.full(6, 10.0), damping=np.full(6, 150.0), contact_threshold=0.5)
+
+
+def probe_axis_constraint() -> np.ndarray:
+    """A = [v_z] in the tool frame: the probe's axis (tool z) is the contact normal."""
+    return np.array(((0.0, 0.0, 1.0, 0.0, 0.0, 0.0),))
+
+
+def wall_contact(recorder=None, progress=None, *, hold: float = 10.0, slide: float = 0.3, slide_speed: float = 0.05) -> dict[str, float]:
+    """The whole task; figures from first contact to the start of the retreat."""
+    start_body = pin.SE3(np.eye(3), np.array((1.0, 0.0, HOVER[2])))
+    sim = new_sim(wall(WALL_X, height=HOVER[2], stiffness=5000.0, friction=WALL_FRICTION), start_body)
+    loop = FlightLoop(sim)
+    T_body_tool = vehicle().body.T_body_tool
+    tip_start = (start_body * T_body_tool).translation
+    approach_goal = start_body * pin.SE3(np.eye(3), np.array((WALL_X - 0.02 - tip_start[0], 0.0, 0.0)))
+    approach = GeodesicMove(start_body, approach_goal, 3.0)
+    t_contact_phase, slide_time = 4.0, slide / slide_speed
+    law = HybridMotionForce(probe_axis_constraint(), motion_gains=MotionGains.critically_damped(6.0, 6), force_gains=WALL_FORCE_GAINS, period=PERIOD)
+    setpoint = ContactSeekingForce(WALL_FORCE, search=1.5, threshold=0.5, ramp=0.5)
+    hold_reference: PoseReference | None = None
+    slide_move: GeodesicMove | None = None
+    retreat: GeodesicMove | None = None
+    t_slide = t_retreat = math.inf
+    times, forces, tip_y = [], [], []
+    end = t_contact_phase + 12.0 + hold + slide_time + 3.0
+    steps = int(round(end / PERIOD))
+    for k in range(steps):
+        t = sim.time
+        if t < t_contact_phase:
+            loop.fly(FlightSetpoint.from_pose_reference(_body_to_tool(approach.reference(t)), T_body_tool))
+        elif t < t_retreat:
+            if hold_reference is None:
+                hold_reference = PoseReference(tool_state(sim.state()).T_world_tool)
+            if setpoint.contact_time is not None and math.isinf(t_slide):
+                t_slide = setpoint.contact_time + setpoint.ramp + hold
+                slide_move = GeodesicMove(hold_reference.T_world_desired, pin.SE3(np.eye(3), np.array((0.0, slide, 0.0))).act(hold_reference.T_world_desired), slide_time, start_time=t_slide)
+                t_retreat = t_slide + slide_time + 1.0
+            reference = slide_move.reference(t) if slide_move is not None else hold_reference
+            loop.interact(lambda tool, dynamics: law.step(tool, reference, setpoint.wrench(tool, t), dynamics))
+            if t > t_contact_phase + 12.0 and setpoint.contact_time is None:
+                break  # never touched: the figures will say so
+        else:
+            if retreat is None:
+                body_now = sim.T_world_body
+                retreat = GeodesicMove(body_now, body_now * pin.SE3(np.eye(3), np.array((-0.3, 0.0, 0.0))), 2.0, start_time=t)
+            loop.fly(FlightSetpoint.from_pose_reference(_body_to_tool(retreat.reference(t)), T_body_tool))
+        force = -sim.contact_force_world()[0]
+        times.append(sim.time)
+        forces.append(force)
+        tip_y.append(sim.tip_pose().translation[1])
+        if recorder is not None and k % 5 == 0:
+            recorder.log("hex_wall_contact/normal_force", sim.time, force)
+            recorder.log("hex_wall_contact/tip_position", sim.time, sim.tip_pose().translation)
+        if progress is not None and k % 250 == 0:
+            progress.update(k, steps)
+    return _wall_figures(np.array(times), np.array(forces), np.array(tip_y), setpoint, t_slide, t_retreat, slide_time)
+
+
+def _body_to_tool(reference: PoseReference) -> PoseReference:
+    """A body-pose reference re-expressed as the tool (probe tip) reference the flight setpoint takes."""
+    T_body_tool = vehicle().body.T_body_tool
+    Ad = T_body_tool.inverse()
+    return PoseReference(reference.T_world_desired * T_body_tool, Ad.act(pin.Motion(reference.twist_desired)).vector, Ad.act(pin.Motion(reference.accel_desired)).vector)
+
+
+def _wall_figures(times, forces, tip_y, setpoint, t_slide, t_retreat, slide_time) -> dict[str, float]:
+    if setpoint.contact_time is None:
+        return {name: math.nan for name in ("force_steady_error", "force_rms_error", "contact_losses", "impact_peak_ratio", "slide_distance")}
+    t0 = setpoint.contact_time
+    in_contact_phase = (times >= t0) & (times < t_retreat)
+    after_ramp = (times >= t0 + setpoint.ramp + 1.0) & (times < t_retreat)
+    steady = (times >= t_slide - 5.0) & (times < t_slide)
+    touching = forces[in_contact_phase] > 0
+    sliding = (times >= t_slide) & (times <= t_slide + slide_time)
+    return {
+        "force_steady_error": abs(float(np.mean(forces[steady])) - WALL_FORCE),
+        "force_rms_error": float(np.sqrt(np.mean((forces[after_ramp] - WALL_FORCE) ** 2))),
+        "contact_losses": float(np.count_nonzero(touching[:-1] & ~touching[1:])),
+        "impact_peak_ratio": float(np.max(forces[(times >= t0) & (times < t0 + 1.0)])) / WALL_FORCE,
+        "slide_distance": float(np.max(tip_y[sliding]) - np.min(tip_y[sliding])) if np.any(sliding) else 0.0,
+    }
+
+
+@register("hex-wall-contact", "Approach a wall, touch with the probe, hold 5 N for 10 s, slide 0.3 m, retreat (hybrid motion/force) [work in progress: the slide fails]")
+def run_hex_wall_contact(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("hex-wall-contact")
+    options.progress.start("wall contact")
+    result = wall_contact(options.recorder, options.progress)
+    report.metrics += [
+        Metric.at_most("force_steady_error_N", result["force_steady_error"], 0.3, "N"),
+        Metric.at_most("force_rms_error_N", result["force_rms_error"], 0.5, "N"),
+        Metric.equal("contact_losses", result["contact_losses"], 0.0),
+        Metric.at_most("impact_peak_ratio", result["impact_peak_ratio"], 2.0, "1"),
+        Metric.at_least("slide_distance_m", result["slide_distance"], 0.3, "m"),
+    ]
     options.recorder.save()
     return report

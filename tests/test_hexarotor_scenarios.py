@@ -1,0 +1,46 @@
+"""Hexarotor flight and the core's impedance at the probe, on the MuJoCo vehicle."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sims.scenarios import hexarotor as hex_scenarios
+
+
+def test_tilted_hover_holds_position_and_attitude() -> None:
+    """Hover at 20° pitch, 10° roll: ≤ 1 cm and ≤ 0.5° after settling, without saturating."""
+    result = hex_scenarios.tilted_hover()
+    assert result["position_error_max"] <= 0.01
+    assert result["attitude_error_max"] <= 0.5
+    assert result["max_thrust"] < hex_scenarios.vehicle().thrust_max[0]
+
+
+def test_pose_tracking_translation_and_yaw() -> None:
+    """1 m and 30° yaw in 4 s: position RMSE ≤ 5 mm, attitude RMSE ≤ 1.5°."""
+    result = hex_scenarios.pose_tracking()
+    assert result["position_rmse"] <= 0.005
+    assert result["attitude_rmse"] <= 1.5
+
+
+def test_impedance_at_the_probe_renders_the_desired_impedance() -> None:
+    """The core's full-compensation impedance on the vehicle: 𝔐, 𝔅, 𝔎 along the probe within 5 %."""
+    mass, damping, stiffness = hex_scenarios.impedance_push()
+    g = hex_scenarios.HEX_IMPEDANCE_GAINS
+    assert mass == pytest.approx(g.inertia[2, 2], rel=0.05)
+    assert damping == pytest.approx(g.damping[2, 2], rel=0.05)
+    assert stiffness == pytest.approx(g.stiffness[2, 2], rel=0.05)
+
+
+def test_rotor_lag_inversion_reaches_the_desired_thrust_in_one_period() -> None:
+    """With ḟ = (f_cmd − f)/τ, the inverted command lands the thrust on f_des after one period."""
+    import math
+
+    from platforms.hexarotor.rotor_dynamics import RotorLagCompensation
+
+    tau, h = 0.03, 0.002
+    compensation = RotorLagCompensation(tau, h, np.full(6, 100.0))
+    measured, desired = np.full(6, 5.0), np.array((5.5, 4.5, 6.0, 5.0, 5.2, 4.8))
+    command = compensation.command(desired, measured)
+    reached = measured + (1 - math.exp(-h / tau)) * (command - measured)
+    np.testing.assert_allclose(reached, desired, atol=1e-12)
