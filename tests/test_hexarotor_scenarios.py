@@ -40,7 +40,7 @@ def test_rotor_lag_inversion_reaches_the_desired_thrust_in_one_period() -> None:
 
     tau, h = 0.03, 0.002
     compensation = RotorLagCompensation(tau, h, np.full(6, 100.0))
-    measured, desired = np.full(6, 5.0), np.array((5.5, 4.5, 6.0, 5.0, 5.2, 4.8))
+    measured, desired = np.full(6, 5.0), np.array((5.2, 4.8, 5.3, 5.0, 5.1, 4.9))  # small steps: no clipping
     command = compensation.command(desired, measured)
     reached = measured + (1 - math.exp(-h / tau)) * (command - measured)
     np.testing.assert_allclose(reached, desired, atol=1e-12)
