@@ -44,3 +44,19 @@ def test_rotor_lag_inversion_reaches_the_desired_thrust_in_one_period() -> None:
     command = compensation.command(desired, measured)
     reached = measured + (1 - math.exp(-h / tau)) * (command - measured)
     np.testing.assert_allclose(reached, desired, atol=1e-12)
+
+
+def test_saturation_keeps_bounds_and_priorities() -> None:
+    """Beyond the rotors: no thrust outside [0, f_max], torque and lift kept, the lateral force gives."""
+    result = hex_scenarios.saturation()
+    assert result["violations"] == 0
+    assert result["torque_error"] <= 0.05 and result["vertical_force_error"] <= 0.5
+    assert result["lateral_shortfall"] > 20.0  # the demand really was infeasible
+    assert result["tilt_max"] <= 5.0 and result["final_position_error"] <= 0.05
+
+
+def test_gust_is_rejected() -> None:
+    """A 15 N peak gust: the vehicle deviates (a few cm) and comes back within 1 cm."""
+    result = hex_scenarios.gust()
+    assert 0.01 < result["max_deviation"] < 0.2
+    assert result["recovery_time"] < 3.0

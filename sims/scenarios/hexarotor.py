@@ -213,6 +213,8 @@ def run_hex_impedance(options: RunOptions) -> ScenarioReport:
 # --------------------------------------------------------------------------------------------
 
 WALL_FRICTION = 0.3
+WALL_CONTACT_TIMECONST = 0.01
+WALL_MOTION_FREQUENCY = np.array((6.0, 6.0, 6.0, 15.0, 15.0, 15.0))  # [rad/s] translation, rotation (15: the probe's yaw must stay stiff)
 WALL_X = 2.0  # [m]
 WALL_FORCE = 5.0  # [N]
 WALL_FORCE_GAINS = ForceGains(proportional=np.full(6, 1.0), integral=np.full(6, 10.0), damping=np.full(6, 150.0), contact_threshold=0.5)
@@ -226,14 +228,14 @@ def probe_axis_constraint() -> np.ndarray:
 def wall_contact(recorder=None, progress=None, *, hold: float = 10.0, slide: float = 0.3, slide_speed: float = 0.05) -> dict[str, float]:
     """The whole task; figures from first contact to the start of the retreat."""
     start_body = pin.SE3(np.eye(3), np.array((1.0, 0.0, HOVER[2])))
-    sim = new_sim(wall(WALL_X, height=HOVER[2], stiffness=5000.0, friction=WALL_FRICTION), start_body)
+    sim = new_sim(wall(WALL_X, height=HOVER[2], stiffness=5000.0, friction=WALL_FRICTION, contact_timeconst=WALL_CONTACT_TIMECONST), start_body)
     loop = FlightLoop(sim)
     T_body_tool = vehicle().body.T_body_tool
     tip_start = (start_body * T_body_tool).translation
     approach_goal = start_body * pin.SE3(np.eye(3), np.array((WALL_X - 0.02 - tip_start[0], 0.0, 0.0)))
     approach = GeodesicMove(start_body, approach_goal, 3.0)
     t_contact_phase, slide_time = 4.0, slide / slide_speed
-    law = HybridMotionForce(probe_axis_constraint(), motion_gains=MotionGains.critically_damped(6.0, 6), force_gains=WALL_FORCE_GAINS, period=PERIOD)
+    law = HybridMotionForce(probe_axis_constraint(), motion_gains=MotionGains.critically_damped(WALL_MOTION_FREQUENCY, 6), force_gains=WALL_FORCE_GAINS, period=PERIOD)
     setpoint = ContactSeekingForce(WALL_FORCE, search=1.5, threshold=0.5, ramp=0.5)
     hold_reference: PoseReference | None = None
     slide_move: GeodesicMove | None = None
@@ -311,5 +313,95 @@ def run_hex_wall_contact(options: RunOptions) -> ScenarioReport:
         Metric.at_most("impact_peak_ratio", result["impact_peak_ratio"], 2.0, "1"),
         Metric.at_least("slide_distance_m", result["slide_distance"], 0.3, "m"),
     ]
+    options.recorder.save()
+    return report
+
+
+# --------------------------------------------------------------------------------------------
+# hex-saturation: a demand beyond the rotors; hex-gust: a gust in hover
+# --------------------------------------------------------------------------------------------
+
+
+def saturation(duration: float = 6.0, recorder=None) -> dict[str, float]:
+    """Hover, then ask for 50 N sideways at the probe tip for 1 s (3 × what the rotors give)."""
+    sim = new_sim()
+    loop = FlightLoop(sim)
+    setpoint = FlightSetpoint(HOVER.copy(), np.eye(3))
+    model = vehicle()
+    violations, torque_error, vertical_error, lateral_shortfall, tilt_max = 0, 0.0, 0.0, 0.0, 0.0
+    for k in range(int(round(duration / PERIOD))):
+        t = sim.time
+        state = sim.state()
+        wrench = loop.flight.wrench(state.T_world_body, state.twist_body, setpoint)
+        if 1.0 <= t < 2.0:
+            wrench = wrench + np.r_[0.0, 50.0, 0.0, 0.0, 0.0, 0.0]  # demanded on top of the autopilot's
+        loop._apply(wrench, state)
+        achieved = loop.last.wrench
+        if 1.0 <= t < 2.0:
+            torque_error = max(torque_error, float(np.max(np.abs(achieved[3:] - wrench[3:]))))
+            vertical_error = max(vertical_error, abs(float(achieved[2] - wrench[2])))
+            lateral_shortfall = max(lateral_shortfall, float(wrench[1] - achieved[1]))
+        thrusts = sim.data.act[:6]
+        violations += int(np.any(thrusts < -1e-9) or np.any(thrusts > model.thrust_max + 1e-9))
+        tilt_max = max(tilt_max, attitude_error_deg(state.T_world_body.rotation, np.eye(3)))
+        if recorder is not None and k % 5 == 0:
+            recorder.log("hex_saturation/rotor_thrusts", t, thrusts)
+            recorder.log("hex_saturation/achieved_wrench", t, achieved)
+    final = sim.state()
+    return {
+        "violations": float(violations),
+        "torque_error": torque_error,
+        "vertical_force_error": vertical_error,
+        "lateral_shortfall": lateral_shortfall,
+        "tilt_max": tilt_max,
+        "final_position_error": float(np.linalg.norm(final.T_world_body.translation - HOVER)),
+    }
+
+
+@register("hex-saturation", "Demand 50 N sideways (beyond the rotors) in hover: bounds kept, torque and lift kept, lateral force given up")
+def run_hex_saturation(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("hex-saturation")
+    result = saturation(options.duration or 6.0, options.recorder)
+    report.metrics += [
+        Metric.equal("thrust_limit_violations", result["violations"], 0.0),
+        Metric.at_most("priority_torque_error_Nm", result["torque_error"], 0.05, "N·m"),
+        Metric.at_most("priority_vertical_force_error_N", result["vertical_force_error"], 0.5, "N"),
+        Metric.reported("lateral_force_shortfall_N", result["lateral_shortfall"], "N"),
+        Metric.at_most("tilt_max_deg", result["tilt_max"], 5.0, "deg"),
+        Metric.at_most("final_position_error_m", result["final_position_error"], 0.05, "m"),
+    ]
+    options.recorder.save()
+    return report
+
+
+def gust(duration: float = 6.0, recorder=None) -> dict[str, float]:
+    """A 1-cosine gust of 15 N peak along +x (0.5 s) hits the hovering vehicle at t = 1 s."""
+    sim = new_sim()
+    loop = FlightLoop(sim)
+    setpoint = FlightSetpoint(HOVER.copy(), np.eye(3))
+
+    def wind(t: float) -> np.ndarray:
+        phase = (t - 1.0) / 0.5
+        return np.array((7.5 * (1 - math.cos(2 * math.pi * phase)), 0.0, 0.0)) if 0 <= phase <= 1 else np.zeros(3)
+
+    sim.wind = wind
+    times, deviations = [], []
+    for k in range(int(round(duration / PERIOD))):
+        state = loop.fly(setpoint)
+        times.append(sim.time)
+        deviations.append(float(np.linalg.norm(state.T_world_body.translation - HOVER)))
+        if recorder is not None and k % 5 == 0:
+            recorder.log("hex_gust/deviation", sim.time, deviations[-1])
+            recorder.log("hex_gust/wind", sim.time, wind(sim.time))
+    times, deviations = np.array(times), np.array(deviations)
+    outside = np.flatnonzero(deviations > 0.01)
+    return {"max_deviation": float(deviations.max()), "recovery_time": float(times[outside[-1]] - 1.0) if len(outside) else 0.0}
+
+
+@register("hex-gust", "A 15 N gust (0.5 s) on the hovering vehicle: deviation and recovery to within 1 cm")
+def run_hex_gust(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("hex-gust")
+    result = gust(options.duration or 6.0, options.recorder)
+    report.metrics += [Metric.reported("max_deviation_m", result["max_deviation"], "m"), Metric.reported("recovery_time_s", result["recovery_time"], "s")]
     options.recorder.save()
     return report
