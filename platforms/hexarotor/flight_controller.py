@@ -89,13 +89,19 @@ class FlightController:
     def reset(self) -> None:
         self._integral = np.zeros(3)
 
-    def wrench(self, T_world_body: pin.SE3, twist_body: np.ndarray, setpoint: FlightSetpoint) -> np.ndarray:
-        """Body wrench (f, τ) about the body origin, body frame."""
+    def wrench(self, T_world_body: pin.SE3, twist_body: np.ndarray, setpoint: FlightSetpoint, *, saturated: bool = False) -> np.ndarray:
+        """Body wrench (f, τ) about the body origin, body frame.
+
+        Args:
+            saturated: the allocator could not realise the previous wrench; the position integral
+                is then held (conditional integration, so saturation does not wind it up).
+        """
         g = self.gains
         R = T_world_body.rotation
         position_error = setpoint.position - T_world_body.translation
         velocity_world = R @ twist_body[:3]
-        self._integral = np.clip(self._integral + position_error * self.period, -g.integral_limit, g.integral_limit)
+        if not saturated:
+            self._integral = np.clip(self._integral + position_error * self.period, -g.integral_limit, g.integral_limit)
         accel = setpoint.accel + g.velocity * (setpoint.velocity - velocity_world) + g.position * position_error + g.integral * self._integral
         force_body = R.T @ (self._mass * (accel - self._gravity))
         omega = twist_body[3:]

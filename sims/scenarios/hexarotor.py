@@ -63,7 +63,8 @@ class FlightLoop:
 
     def fly(self, setpoint: FlightSetpoint) -> VehicleState:
         state = self.sim.state()
-        self._apply(self.flight.wrench(state.T_world_body, state.twist_body, setpoint), state)
+        saturated = self.last is not None and self.last.saturated
+        self._apply(self.flight.wrench(state.T_world_body, state.twist_body, setpoint, saturated=saturated), state)
         return state
 
     def interact(self, law_step: Callable[[ToolState, TaskDynamics], WrenchCommand]) -> VehicleState:
@@ -332,7 +333,7 @@ def saturation(duration: float = 6.0, recorder=None) -> dict[str, float]:
     for k in range(int(round(duration / PERIOD))):
         t = sim.time
         state = sim.state()
-        wrench = loop.flight.wrench(state.T_world_body, state.twist_body, setpoint)
+        wrench = loop.flight.wrench(state.T_world_body, state.twist_body, setpoint, saturated=loop.last is not None and loop.last.saturated)
         if 1.0 <= t < 2.0:
             wrench = wrench + np.r_[0.0, 50.0, 0.0, 0.0, 0.0, 0.0]  # demanded on top of the autopilot's
         loop._apply(wrench, state)
