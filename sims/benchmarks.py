@@ -115,12 +115,56 @@ def bench_arm_closed_loop(n: int) -> BenchResult:
     return time_calls(tick, n, warmup=200)
 
 
+def bench_hex_step(n: int) -> BenchResult:
+    """One hexarotor controller tick: tool state, rigid-body task dynamics, 6-D impedance, wrench to
+    the body, allocation (exact inverse; the QP when infeasible), rotor-lag inversion."""
+    from sims.scenarios.hexarotor import FlightLoop, new_sim, tool_state, vehicle, body_wrench, HEX_IMPEDANCE_GAINS
+
+    sim = new_sim()
+    loop = FlightLoop(sim)
+    law = SpatialImpedance(HEX_IMPEDANCE_GAINS)
+    reference = PoseReference(sim.T_world_body * vehicle().body.T_body_tool * pin.SE3(np.eye(3), np.array((0.01, 0.0, 0.0))))
+    state = sim.state()
+    body = vehicle().body
+
+    def tick() -> None:
+        tool = tool_state(state)
+        command = law.step(tool, reference, body.task_dynamics(tool.T_world_tool, tool.twist_tool))
+        allocation = loop.allocator.allocate(body_wrench(command.wrench))
+        loop.rotors.command(allocation.thrusts, state.thrusts)
+
+    return time_calls(tick, n)
+
+
+def bench_hex_qp(n: int) -> BenchResult:
+    """The saturation-aware allocation alone on an infeasible demand (the DAQP box QP)."""
+    from platforms.hexarotor import Allocator, HexarotorModel
+
+    allocator = Allocator(HexarotorModel.load())
+    demand = np.array((0.0, 40.0, 34.0, 0.0, 0.0, 0.0))
+    return time_calls(lambda: allocator.allocate(demand), n)
+
+
+def bench_hex_closed_loop(n: int) -> BenchResult:
+    """One 2 ms control period of the hovering vehicle on the flight controller: state, wrench,
+    allocation, two 1 ms MuJoCo steps. Real-time factor = 2000 µs / median."""
+    from sims.scenarios.hexarotor import HOVER, FlightLoop, new_sim
+    from platforms.hexarotor.flight_controller import FlightSetpoint
+
+    loop = FlightLoop(new_sim())
+    setpoint = FlightSetpoint(HOVER.copy(), np.eye(3))
+    return time_calls(lambda: loop.fly(setpoint), n, warmup=200)
+
+
 BENCHMARKS: dict[str, Callable[[int], BenchResult]] = {
     "core.impedance6d": bench_impedance6d,
     "core.impedance6d.tracking": bench_impedance6d_tracking,
     "core.admittance6d": bench_admittance6d,
     "arm.step": bench_arm_step,
     "arm.closed_loop_ms": bench_arm_closed_loop,
+    "hex.step": bench_hex_step,
+    "hex.allocation_qp": bench_hex_qp,
+    "hex.closed_loop_2ms": bench_hex_closed_loop,
 }
 
 
