@@ -7,16 +7,15 @@ of :mod:`sims.surfaces`, so a test can choose the environment's stiffness.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import Callable
 
 import mujoco
 import numpy as np
 import pinocchio as pin
 
-from interaction.errors import ConfigurationError
 from platforms.arm.model import ARM_MJCF, ArmModel, ArmState
 from sims.ft_sensor import ForceTorqueSensor
+from sims.mujoco_tools import contact_force_on_geom, force_torque_slice, physics_substeps
 from sims.surfaces import Surface, add_surface
 
 TOOL_SENSOR = ForceTorqueSensor(
@@ -57,10 +56,7 @@ class ArmSim:
         self._tool_body = model.body("tool").id
         self._tip_geom = model.geom("tool_tip_geom").id
         self._damping = model.dof_damping[: self.nv_arm].copy()
-        force_adr, torque_adr = model.sensor("ft_force").adr[0], model.sensor("ft_torque").adr[0]
-        if torque_adr != force_adr + 3:
-            raise ConfigurationError("the MJCF must declare the ft_torque sensor right after ft_force")
-        self._ft_slice = slice(force_adr, force_adr + 6)
+        self._ft_slice = force_torque_slice(model)
         self._kinematics = ArmModel.load()  # for the F/T driver's inertial compensation
         self._kinematics_data = self._kinematics.pinocchio.createData()
         self.hand: Callable[[float], np.ndarray] | None = None
@@ -76,12 +72,6 @@ class ArmSim:
     def time(self) -> float:
         return float(self.data.time)
 
-    def _substeps(self, period: float) -> int:
-        n = round(period / self.physics_period)
-        if n < 1 or abs(n * self.physics_period - period) > 1e-9:
-            raise ConfigurationError(f"control period {period} s must be a whole multiple of the physics step {self.physics_period} s")
-        return n
-
     def _apply_hand(self) -> None:
         """The hand's force acts at the tool tip: as xfrc_applied (force, torque about the tool CoM),
         which MuJoCo's F/T sensor sees (qfrc_applied would bypass it)."""
@@ -94,7 +84,7 @@ class ArmSim:
 
     def step_torque(self, torque: np.ndarray, period: float) -> None:
         """Hold joint torques for ``period`` seconds (clipped by the motors' ctrlrange)."""
-        for _ in range(self._substeps(period)):
+        for _ in range(physics_substeps(period, self.physics_period)):
             self.data.ctrl[:] = torque
             self._apply_hand()
             mujoco.mj_step(self.model, self.data)
@@ -108,7 +98,7 @@ class ArmSim:
         """
         accel_ref = np.zeros(self.nv_arm) if accel_ref is None else accel_ref
         n = self.nv_arm
-        for _ in range(self._substeps(period)):
+        for _ in range(physics_substeps(period, self.physics_period)):
             q, dq = self.data.qpos[:n], self.data.qvel[:n]
             mujoco.mj_fullM(self.model, self.data, self._mass)
             accel = accel_ref + self._servo_kd * (velocity_ref - dq) + self._servo_kp * (position_ref - q)
@@ -136,17 +126,8 @@ class ArmSim:
         )
 
     def contact_force_world(self) -> np.ndarray:
-        """Ground truth: total contact force on the tool tip geom, world frame [N]."""
-        total = np.zeros(3)
-        wrench = np.zeros(6)
-        for i in range(self.data.ncon):
-            contact = self.data.contact[i]
-            if self._tip_geom not in (contact.geom1, contact.geom2):
-                continue
-            mujoco.mj_contactForce(self.model, self.data, i, wrench)
-            force_world = contact.frame.reshape(3, 3).T @ wrench[:3]  # on geom2, from geom1
-            total += force_world if contact.geom2 == self._tip_geom else -force_world
-        return total
+        """Ground truth: total contact force on the tool tip, world frame [N]."""
+        return contact_force_on_geom(self.model, self.data, self._tip_geom)
 
     def tool_tip_pose(self) -> pin.SE3:
         """Ground-truth pose of the tool tip from MuJoCo."""

@@ -14,9 +14,9 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
-from interaction.errors import ConfigurationError
 from platforms.hexarotor.model import HEXAROTOR_MJCF
 from sims.ft_sensor import ForceTorqueSensor
+from sims.mujoco_tools import contact_force_on_geom, force_torque_slice, physics_substeps
 from sims.surfaces import Surface, add_surface
 
 PROBE_SENSOR = ForceTorqueSensor(
@@ -66,10 +66,7 @@ class HexSim:
         self._tip_site = model.site("probe_tip").id
         self._ft_site = model.site("ft_site").id
         self._tip_geom = model.geom("probe_tip_geom").id
-        adr = model.sensor("ft_force").adr[0]
-        if model.sensor("ft_torque").adr[0] != adr + 3:
-            raise ConfigurationError("the MJCF must declare ft_torque right after ft_force")
-        self._ft_slice = slice(adr, adr + 6)
+        self._ft_slice = force_torque_slice(model)
         self._T_body_ft = pin.SE3(np.eye(3), model.body_pos[self._probe].copy())
         self.wind: Callable[[float], np.ndarray] | None = None
         """Optional wind force profile t -> force at the CoM, world frame [N]."""
@@ -90,15 +87,9 @@ class HexSim:
     def time(self) -> float:
         return float(self.data.time)
 
-    def _substeps(self, period: float) -> int:
-        n = round(period / self.physics_period)
-        if n < 1 or abs(n * self.physics_period - period) > 1e-9:
-            raise ConfigurationError(f"control period {period} s must be a whole multiple of the physics step {self.physics_period} s")
-        return n
-
     def step(self, thrusts: np.ndarray, period: float) -> None:
         """Hold rotor thrust commands for ``period`` seconds (clipped to [0, f_max] by MuJoCo)."""
-        for _ in range(self._substeps(period)):
+        for _ in range(physics_substeps(period, self.physics_period)):
             self.data.ctrl[:6] = thrusts
             velocity_world = self.data.qvel[:3]
             force = -self.drag * velocity_world
@@ -132,15 +123,7 @@ class HexSim:
 
     def contact_force_world(self) -> np.ndarray:
         """Ground truth: total contact force on the probe tip, world frame [N]."""
-        total, wrench = np.zeros(3), np.zeros(6)
-        for i in range(self.data.ncon):
-            contact = self.data.contact[i]
-            if self._tip_geom not in (contact.geom1, contact.geom2):
-                continue
-            mujoco.mj_contactForce(self.model, self.data, i, wrench)
-            force_world = contact.frame.reshape(3, 3).T @ wrench[:3]
-            total += force_world if contact.geom2 == self._tip_geom else -force_world
-        return total
+        return contact_force_on_geom(self.model, self.data, self._tip_geom)
 
     def tip_pose(self) -> pin.SE3:
         return pin.SE3(self.data.site_xmat[self._tip_site].reshape(3, 3).copy(), self.data.site_xpos[self._tip_site].copy())

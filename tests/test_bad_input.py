@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pinocchio as pin
 import pytest
 from conftest import random_pose
 from hypothesis import given, settings
@@ -18,7 +17,6 @@ from interaction import (
     ForceControl,
     ForceGains,
     Formulation,
-    ImpedanceGains,
     JointDynamics,
     JointReference,
     JointState,

@@ -12,7 +12,7 @@ from conftest import random_pose, random_spd
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from interaction import EulerError, Formulation, GeodesicError, ImpedanceGains, PoseReference, SpatialImpedance, SpatialSpring, ToolState
+from interaction import EulerError, Formulation, GeodesicError, PoseReference, SpatialImpedance, SpatialSpring, ToolState
 from sims.identification import SecondOrder
 from sims.plants import RigidBodyPlant
 from sims.scenarios import core

@@ -28,7 +28,6 @@ from interaction import (
     WrenchLimits,
 )
 from interaction.trajectory import ContactSeekingForce, GeodesicMove
-from interaction.admittance import ExactMassSpringDamper
 from interaction.types import JointDynamics, TaskDynamics
 from platforms.arm import ArmModel, ArmTaskSpace, TorqueMap
 from platforms.arm.inverse_kinematics import ResolvedRate, solve_pose

@@ -186,7 +186,7 @@ def impedance_push(duration: float = 5.0, recorder=None) -> tuple[float, float, 
     sim.hand = push
     rows = []
     for k in range(int(round(duration / PERIOD))):
-        state = loop.interact(lambda tool, dynamics: law.step(tool, reference, dynamics))
+        loop.interact(lambda tool, dynamics: law.step(tool, reference, dynamics))
         tool = tool_state(sim.state())
         error = pin.log6(reference.T_world_desired.actInv(tool.T_world_tool)).vector
         force = tool.T_world_tool.rotation.T @ push(sim.time)
