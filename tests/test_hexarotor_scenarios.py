@@ -60,3 +60,10 @@ def test_gust_is_rejected() -> None:
     result = hex_scenarios.gust()
     assert 0.01 < result["max_deviation"] < 0.2
     assert result["recovery_time"] < 3.0
+
+
+def test_admittance_push_follows_the_model() -> None:
+    """A person's push in hover: the probe tip follows the admittance model within 1 cm RMS."""
+    result = hex_scenarios.admittance_push()
+    assert result["tracking_rmse"] <= 0.01
+    assert result["tracking_max"] < 0.02

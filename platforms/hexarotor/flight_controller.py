@@ -89,12 +89,23 @@ class FlightController:
     def reset(self) -> None:
         self._integral = np.zeros(3)
 
-    def wrench(self, T_world_body: pin.SE3, twist_body: np.ndarray, setpoint: FlightSetpoint, *, saturated: bool = False) -> np.ndarray:
+    def wrench(
+        self,
+        T_world_body: pin.SE3,
+        twist_body: np.ndarray,
+        setpoint: FlightSetpoint,
+        *,
+        saturated: bool = False,
+        measured_wrench_body: np.ndarray | None = None,
+    ) -> np.ndarray:
         """Body wrench (f, τ) about the body origin, body frame.
 
         Args:
             saturated: the allocator could not realise the previous wrench; the position integral
                 is then held (conditional integration, so saturation does not wind it up).
+            measured_wrench_body: the F/T-measured interaction wrench moved to the body origin;
+                when given it is cancelled (feed-forward), so an outer admittance loop alone
+                decides how the vehicle yields to it.
         """
         g = self.gains
         R = T_world_body.rotation
@@ -111,4 +122,5 @@ class FlightController:
         rate_error = omega - omega_desired
         J = self._inertia
         torque = J @ (-g.attitude * attitude_error - g.rate * rate_error + R_rel @ setpoint.angular_accel - cross3(omega, omega_desired)) + cross3(omega, J @ omega)
-        return np.concatenate((force_body, torque + cross3(self._com, force_body)))
+        wrench = np.concatenate((force_body, torque + cross3(self._com, force_body)))
+        return wrench if measured_wrench_body is None else wrench - measured_wrench_body

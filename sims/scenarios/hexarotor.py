@@ -9,7 +9,7 @@ from typing import Callable
 import numpy as np
 import pinocchio as pin
 
-from interaction import ForceGains, Formulation, HybridMotionForce, ImpedanceGains, MotionGains, PoseReference, SpatialImpedance, ToolState, WrenchCommand
+from interaction import ForceGains, Formulation, HybridMotionForce, ImpedanceGains, MotionGains, PoseReference, SpatialAdmittance, SpatialImpedance, ToolState, WrenchCommand
 from interaction.trajectory import ContactSeekingForce, GeodesicMove, min_jerk
 from interaction.types import TaskDynamics
 from platforms.hexarotor import Allocation, Allocator, HexarotorModel
@@ -61,10 +61,11 @@ class FlightLoop:
         self.rotors = RotorLagCompensation(ROTOR_TIME_CONSTANT, PERIOD, vehicle().thrust_max)
         self.last: Allocation | None = None
 
-    def fly(self, setpoint: FlightSetpoint) -> VehicleState:
+    def fly(self, setpoint: FlightSetpoint, *, cancel_measured_wrench: bool = False) -> VehicleState:
         state = self.sim.state()
         saturated = self.last is not None and self.last.saturated
-        self._apply(self.flight.wrench(state.T_world_body, state.twist_body, setpoint, saturated=saturated), state)
+        measured = body_wrench(state.wrench_ext_tool) if cancel_measured_wrench else None
+        self._apply(self.flight.wrench(state.T_world_body, state.twist_body, setpoint, saturated=saturated, measured_wrench_body=measured), state)
         return state
 
     def interact(self, law_step: Callable[[ToolState, TaskDynamics], WrenchCommand]) -> VehicleState:
@@ -404,5 +405,66 @@ def run_hex_gust(options: RunOptions) -> ScenarioReport:
     report = ScenarioReport("hex-gust")
     result = gust(options.duration or 6.0, options.recorder)
     report.metrics += [Metric.reported("max_deviation_m", result["max_deviation"], "m"), Metric.reported("recovery_time_s", result["recovery_time"], "s")]
+    options.recorder.save()
+    return report
+
+
+# --------------------------------------------------------------------------------------------
+# hex-admittance: seed 000's "admittance control of a quadrotor", on the fully actuated vehicle
+# --------------------------------------------------------------------------------------------
+
+HEX_ADMITTANCE_GAINS = ImpedanceGains(
+    inertia=np.r_[np.full(3, 3.0), np.full(3, 0.5)],  # [kg, kg·m²]
+    damping=np.r_[np.full(3, 6.0), np.full(3, 2.0)],  # [N·s/m, N·m·s/rad]
+    stiffness=np.r_[np.full(3, 6.0), np.full(3, 5.0)],  # [N/m, N·m/rad]
+)
+
+
+def admittance_push(duration: float = 8.0, recorder=None) -> dict[str, float]:
+    """A person pushes the probe tip (6 N sideways, then 4 N along the probe); the admittance's
+    compliant frame is flown by the onboard position/attitude loops; compared with the model."""
+    sim = new_sim()
+    loop = FlightLoop(sim)
+    T_body_tool = vehicle().body.T_body_tool
+    reference = PoseReference(sim.T_world_body * T_body_tool)
+    admittance = SpatialAdmittance(HEX_ADMITTANCE_GAINS, period=PERIOD)
+    model_of_admittance = SpatialAdmittance(HEX_ADMITTANCE_GAINS, period=PERIOD)
+
+    def bump(t: float, t0: float, t1: float, ramp: float = 0.3) -> float:
+        rise = min(1.0, max(0.0, (t - t0) / ramp), max(0.0, (t1 - t) / ramp))
+        return 0.5 - 0.5 * math.cos(math.pi * rise) if t0 < t < t1 else 0.0
+
+    def push(t: float) -> np.ndarray:
+        return np.array((4.0 * bump(t, 3.0, 4.5), 6.0 * bump(t, 0.5, 2.5), 0.0))  # world frame [N]
+
+    sim.hand = push
+    predicted = reference.T_world_desired
+    errors = []
+    for k in range(int(round(duration / PERIOD))):
+        state = sim.state()
+        compliant = admittance.step(tool_state(state), reference).reference
+        predicted = model_of_admittance.step(ToolState(predicted, np.zeros(6), np.r_[predicted.rotation.T @ push(sim.time), np.zeros(3)]), reference).reference.T_world_desired
+        loop.fly(FlightSetpoint.from_pose_reference(compliant, T_body_tool), cancel_measured_wrench=True)
+        tip = sim.tip_pose()
+        errors.append(np.linalg.norm(tip.translation - predicted.translation))
+        if recorder is not None and k % 5 == 0:
+            recorder.log("hex_admittance/tip_offset", sim.time, tip.translation - reference.T_world_desired.translation)
+            recorder.log("hex_admittance/model_offset", sim.time, predicted.translation - reference.T_world_desired.translation)
+    offsets = np.linalg.norm(sim.tip_pose().translation - reference.T_world_desired.translation)
+    return {"tracking_rmse": float(np.sqrt(np.mean(np.square(errors)))), "tracking_max": float(np.max(errors)), "final_offset": float(offsets)}
+
+
+@register("hex-admittance", "A push on the probe in hover: the vehicle yields through its onboard position loop as the admittance predicts")
+def run_hex_admittance(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("hex-admittance")
+    result = admittance_push(options.duration or 8.0, options.recorder)
+    report.metrics += [
+        Metric.at_most("tracking_rmse_m", result["tracking_rmse"], 0.01, "m"),
+        Metric.reported("tracking_max_m", result["tracking_max"], "m"),
+    ]
+    report.notes.append(
+        "the onboard loops cancel the F/T-measured push (feed-forward), so the admittance alone decides how the vehicle yields;"
+        " without it the 6 rad/s position loop is itself pushed aside by F/(m ω²) ≈ 5 cm for 6 N."
+    )
     options.recorder.save()
     return report
