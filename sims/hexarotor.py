@@ -32,10 +32,11 @@ def wall(x: float = 2.0, *, height: float = 1.5, stiffness: float = 5000.0, fric
 
 
 def build_hexarotor_model(surface: Surface | None = None, *, timestep: float = 0.001) -> mujoco.MjModel:
-    """Compile the hexarotor with an optional wall, from code."""
+    """Compile the hexarotor with a floor at z = 0 (for the landing gear) and an optional wall."""
     spec = mujoco.MjSpec.from_file(str(HEXAROTOR_MJCF))
     spec.option.timestep = timestep
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC  # the pyramidal cone chattered in sliding contact
+    spec.worldbody.add_geom(name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[5.0, 5.0, 0.1], contype=2, conaffinity=2, friction=[0.8, 0.005, 0.0001], solref=[0.02, 1.0])
     if surface is not None:
         add_surface(spec, surface, timestep)
     return spec.compile()
@@ -72,6 +73,9 @@ class HexSim:
         """Optional wind force profile t -> force at the CoM, world frame [N]."""
         self.hand: Callable[[float], np.ndarray] | None = None
         """Optional push t -> force on the probe tip, world frame [N] (a person's hand)."""
+        self.failed_rotors: set[int] = set()
+        """Rotors that produce no thrust whatever they are commanded (a failure)."""
+        self._floor = model.geom("floor").id
         self.reset(T_world_body)
 
     def reset(self, T_world_body: pin.SE3, thrusts: np.ndarray | None = None) -> None:
@@ -89,6 +93,10 @@ class HexSim:
 
     def step(self, thrusts: np.ndarray, period: float) -> None:
         """Hold rotor thrust commands for ``period`` seconds (clipped to [0, f_max] by MuJoCo)."""
+        thrusts = np.array(thrusts, dtype=float)
+        for rotor in self.failed_rotors:
+            thrusts[rotor] = 0.0
+            self.data.act[rotor] = 0.0
         for _ in range(physics_substeps(period, self.physics_period)):
             self.data.ctrl[:6] = thrusts
             velocity_world = self.data.qvel[:3]
@@ -124,6 +132,10 @@ class HexSim:
     def contact_force_world(self) -> np.ndarray:
         """Ground truth: total contact force on the probe tip, world frame [N]."""
         return contact_force_on_geom(self.model, self.data, self._tip_geom)
+
+    def on_floor(self) -> bool:
+        """True while a landing-gear sphere touches the floor."""
+        return any(self._floor in (c.geom1, c.geom2) for c in self.data.contact[: self.data.ncon])
 
     def tip_pose(self) -> pin.SE3:
         return pin.SE3(self.data.site_xmat[self._tip_site].reshape(3, 3).copy(), self.data.site_xpos[self._tip_site].copy())

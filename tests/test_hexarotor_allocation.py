@@ -98,3 +98,17 @@ def test_failed_rotor_gets_no_thrust_and_one_direction_is_lost(hexarotor) -> Non
     lost = allocator.lost_directions
     assert lost.shape == (6, 1)
     np.testing.assert_allclose(lost[:, 0] @ np.delete(hexarotor.allocation, 2, axis=1), 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("failed", [2, 3, 4])
+def test_five_rotor_hover_direction_is_producible(hexarotor, failed) -> None:
+    """With one rotor out, the hover wrench along hover_thrust_direction() lies in the span of the
+    other five and needs thrusts inside [0, f_max] (rotors 2, 3, 4; the tilt is about 15–16°)."""
+    allocator = Allocator(hexarotor, failed_rotors=(failed,))
+    u = allocator.hover_thrust_direction()
+    weight = hexarotor.mass * 9.81 * u
+    wrench = np.r_[weight, np.cross(hexarotor.body.com_body, weight)]
+    result = allocator.allocate(wrench)
+    np.testing.assert_allclose(result.wrench, wrench, atol=1e-6)
+    assert np.all(result.thrusts >= 0) and np.all(result.thrusts <= hexarotor.thrust_max)
+    assert 10.0 < np.degrees(np.arccos(u[2])) < 20.0

@@ -79,6 +79,25 @@ class Allocator:
         rank = int(np.sum(s > 1e-9 * s[0]))
         return u[:, rank:]
 
+    def hover_thrust_direction(self) -> np.ndarray:
+        """Body-frame direction u of the total thrust in which the working rotors can hover.
+
+        With every rotor working, u = e_z. With one failed, the hover wrench m g (u, c × u) must be
+        orthogonal to the lost direction d = (d_f, d_τ): (d_f + d_τ × c) · u = 0; u is the unit
+        vector of that plane closest to e_z (the smallest tilt).
+        """
+        lost = self.lost_directions
+        up = np.array((0.0, 0.0, 1.0))
+        if lost.shape[1] == 0:
+            return up
+        if lost.shape[1] > 1:
+            raise ConfigurationError(f"{lost.shape[1]} wrench directions lost: no hover attitude to choose")
+        d = lost[:, 0]
+        normal = d[:3] + np.cross(d[3:], self.model.body.com_body)
+        normal /= np.linalg.norm(normal)
+        direction = up - (up @ normal) * normal
+        return direction / np.linalg.norm(direction)
+
     def allocate(self, wrench_body: np.ndarray) -> Allocation:
         """Thrusts for a body wrench (about the body origin, body frame)."""
         if wrench_body.shape != (6,):

@@ -13,7 +13,8 @@
   leaves margin for a 20 deg tilted hover (the most loaded rotors then need 14.8 N).
   Mass 3.5 kg (airframe 3.4 kg + probe 0.1 kg), explicit inertia. The probe points forward along
   body x; its 6-axis F/T sensor sits at its base (site "ft_site"); its contact tip is the
-  interaction frame "probe_tip", whose z axis points along the probe. Only the tip collides.
+  interaction frame "probe_tip", whose z axis points along the probe. The tip collides with
+  surfaces (contype 1), three landing-gear spheres with the floor (contype 2), nothing else.
   Angles in radians.
 -->
 <mujoco model="tilted_hexarotor">
@@ -31,6 +32,10 @@
       <freejoint name="root"/>
       <inertial pos="0 0 0" mass="3.4" diaginertia="0.05 0.05 0.09"/>
       <geom class="frame" type="cylinder" size="0.09 0.03"/>
+      <!-- landing gear: the only geoms besides the probe tip that collide (with the floor, group 2) -->
+      <geom name="gear0" type="sphere" size="0.015" pos="0.12 0 -0.12" contype="2" conaffinity="2" mass="0" rgba="0.2 0.2 0.2 1"/>
+      <geom name="gear1" type="sphere" size="0.015" pos="-0.06 0.1039 -0.12" contype="2" conaffinity="2" mass="0" rgba="0.2 0.2 0.2 1"/>
+      <geom name="gear2" type="sphere" size="0.015" pos="-0.06 -0.1039 -0.12" contype="2" conaffinity="2" mass="0" rgba="0.2 0.2 0.2 1"/>
       <site name="rotor0" pos="0.270000 0.000000 0" quat="0.965925826 0.258819045 0.000000000 0.000000000" size="0.06 0.005" type="cylinder" rgba="0.2 0.6 0.9 0.5"/>
       <geom class="frame" fromto="0 0 0 0.270000 0.000000 0" size="0.012"/>
       <site name="rotor1" pos="0.135000 0.233827 0" quat="0.965925826 -0.129409523 -0.224143868 0.000000000" size="0.06 0.005" type="cylinder" rgba="0.9 0.5 0.2 0.5"/>
