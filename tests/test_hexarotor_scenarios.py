@@ -67,3 +67,12 @@ def test_admittance_push_follows_the_model() -> None:
     result = hex_scenarios.admittance_push()
     assert result["tracking_rmse"] <= 0.01
     assert result["tracking_max"] < 0.02
+
+
+def test_rotor_failure_lands() -> None:
+    """Rotor 3 out, detected after 50 ms: the vehicle stays up, descends and lands softly, upright."""
+    result = hex_scenarios.rotor_failure()
+    assert result["landed"] == 1.0
+    assert result["touchdown_speed"] < 0.5
+    assert result["max_tilt_deg"] < 90.0
+    assert result["landing_time"] > 4.0  # after the planned descent, not a fall

@@ -8,6 +8,11 @@ e_R = ½ vee(R_dᵀ R − Rᵀ R_d), e_ω = ω − Rᵀ R_d ω_d,
 components are actuated, position and attitude are set independently (a tilted hover is a
 setpoint, not a manoeuvre). The body wrench is taken about the body origin: the force acts at the
 centre of mass c, so τ_origin = τ + c × f_body.
+
+With a failed rotor the vehicle can only lift along one body direction u (the allocator's
+``hover_thrust_direction``): setting ``thrust_axis = u`` makes the controller fly it like a
+multirotor whose thrust axis is u — the attitude is computed each tick so that R u points along
+the demanded force f_world (heading from the setpoint), and only the force along u is requested.
 """
 
 from __future__ import annotations
@@ -85,6 +90,8 @@ class FlightController:
         self._com = model.body.com_body
         self._gravity = model.body.gravity_world
         self._integral = np.zeros(3)
+        self.thrust_axis: np.ndarray | None = None
+        """Body direction of the only producible lift (after a rotor failure); None: fully actuated."""
 
     def reset(self) -> None:
         self._integral = np.zeros(3)
@@ -114,9 +121,13 @@ class FlightController:
         if not saturated:
             self._integral = np.clip(self._integral + position_error * self.period, -g.integral_limit, g.integral_limit)
         accel = setpoint.accel + g.velocity * (setpoint.velocity - velocity_world) + g.position * position_error + g.integral * self._integral
-        force_body = R.T @ (self._mass * (accel - self._gravity))
+        force_world = self._mass * (accel - self._gravity)
+        attitude = setpoint.attitude if self.thrust_axis is None else self._thrust_axis_attitude(force_world, setpoint.attitude)
+        force_body = R.T @ force_world
+        if self.thrust_axis is not None:
+            force_body = (force_body @ self.thrust_axis) * self.thrust_axis
         omega = twist_body[3:]
-        R_rel = R.T @ setpoint.attitude
+        R_rel = R.T @ attitude
         attitude_error = vee_antisymmetric(R_rel.T)  # ½ vee(R_dᵀR − RᵀR_d), R_rel = RᵀR_d
         omega_desired = R_rel @ setpoint.angular_velocity
         rate_error = omega - omega_desired
@@ -124,3 +135,16 @@ class FlightController:
         torque = J @ (-g.attitude * attitude_error - g.rate * rate_error + R_rel @ setpoint.angular_accel - cross3(omega, omega_desired)) + cross3(omega, J @ omega)
         wrench = np.concatenate((force_body, torque + cross3(self._com, force_body)))
         return wrench if measured_wrench_body is None else wrench - measured_wrench_body
+
+    def _thrust_axis_attitude(self, force_world: np.ndarray, heading: np.ndarray) -> np.ndarray:
+        """R with R u along force_world and the heading of ``heading``'s x axis (Lee et al.)."""
+        u = self.thrust_axis
+        up = np.array((0.0, 0.0, 1.0))
+        axis = cross3(up, u)
+        sin = float(np.linalg.norm(axis))
+        R_u = np.eye(3) if sin < 1e-12 else pin.exp3(np.arcsin(min(1.0, sin)) * axis / sin)  # R_u e_z = u
+        z = force_world / np.linalg.norm(force_world)
+        y = cross3(z, heading[:, 0])
+        y = y / np.linalg.norm(y)
+        virtual = np.column_stack((cross3(y, z), y, z))  # its z axis is where u must point
+        return virtual @ R_u.T

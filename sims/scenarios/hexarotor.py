@@ -480,43 +480,32 @@ GEAR_HEIGHT = 0.135  # [m] from the body origin to the bottom of the landing gea
 
 def rotor_failure(duration: float = 12.0, *, detection_delay: float = 0.05, recorder=None) -> dict[str, float]:
     """Rotor FAILED_ROTOR stops at t = 1 s; after ``detection_delay`` the allocator drops it and the
-    autopilot hovers at the attitude where the five can hold the weight, then descends and lands."""
+    autopilot flies the five rotors along their one lift direction (tilting ≈ 16° to hover), holds,
+    descends and lands; the motors stop on touchdown."""
     sim = new_sim()
     loop = FlightLoop(sim)
     failed = Allocator(vehicle(), failed_rotors=(FAILED_ROTOR,))
     direction = failed.hover_thrust_direction()
     up = np.array((0.0, 0.0, 1.0))
-    axis = np.cross(direction, up)
-    tilt_rotation = math.asin(min(1.0, np.linalg.norm(axis))) * axis / np.linalg.norm(axis)  # exp3 of it maps u to world z
-    hover_attitude = pin.exp3(tilt_rotation)
-    tilt_time = 0.8  # [s] minimum-jerk tilt to the five-rotor hover attitude
-    t_fail, t_detect, t_descend = 1.0, 1.0 + detection_delay, 3.0
+    t_fail, t_detect, t_descend = 1.0, 1.0 + detection_delay, 4.0
     descent = None
-    tilt_start: tuple[np.ndarray, np.ndarray] | None = None
-    tilt_max, lowest, landed_at, touchdown_speed = 0.0, HOVER[2], math.nan, math.nan
+    tilt_max, landed_at, touchdown_speed = 0.0, math.nan, math.nan
     for k in range(int(round(duration / PERIOD))):
         t = sim.time
         if t >= t_fail:
             sim.failed_rotors = {FAILED_ROTOR}
         if t >= t_detect and loop.allocator is not failed:
             loop.allocator = failed
-            loop.flight.reset()
-        if t < t_detect:
+            loop.flight.thrust_axis = direction
+        if t < t_descend:
             setpoint = FlightSetpoint(HOVER.copy(), np.eye(3))
-        elif t < t_descend:
-            if tilt_start is None:  # tilt from wherever the failure left the attitude
-                R_now = sim.T_world_body.rotation
-                tilt_start = (R_now, pin.log3(R_now.T @ hover_attitude))
-            R_now, screw = tilt_start
-            s, ds, dds = min_jerk((t - t_detect) / tilt_time)
-            setpoint = FlightSetpoint(HOVER.copy(), R_now @ pin.exp3(s * screw), angular_velocity=ds / tilt_time * screw, angular_accel=dds / tilt_time**2 * screw)
         else:
             if descent is None:
                 descent = (t, sim.T_world_body.translation.copy())
             start_time, start = descent
             s, ds, dds = min_jerk((t - start_time) / 5.0)
             target = np.array((start[0], start[1], GEAR_HEIGHT - 0.05))  # aim slightly below the floor: touch down
-            setpoint = FlightSetpoint(start + s * (target - start), hover_attitude, ds / 5.0 * (target - start), dds / 25.0 * (target - start))
+            setpoint = FlightSetpoint(start + s * (target - start), np.eye(3), ds / 5.0 * (target - start), dds / 25.0 * (target - start))
         state = sim.state()
         if math.isnan(landed_at) and sim.on_floor():
             landed_at, touchdown_speed = t, float(np.linalg.norm(state.T_world_body.rotation @ state.twist_body[:3]))
@@ -524,9 +513,7 @@ def rotor_failure(duration: float = 12.0, *, detection_delay: float = 0.05, reco
             sim.step(np.zeros(6), PERIOD)  # on the ground: motors off
         else:
             loop.fly(setpoint)
-        if math.isnan(landed_at):
             tilt_max = max(tilt_max, attitude_error_deg(state.T_world_body.rotation, np.eye(3)))
-        lowest = min(lowest, float(state.T_world_body.translation[2]))
         if recorder is not None and k % 5 == 0:
             recorder.log("hex_rotor_failure/position", t, state.T_world_body.translation)
             recorder.log("hex_rotor_failure/rotor_thrusts", t, state.thrusts)
@@ -543,7 +530,7 @@ def rotor_failure(duration: float = 12.0, *, detection_delay: float = 0.05, reco
     }
 
 
-@register("hex-rotor-failure", "Rotor 3 of 6 fails in hover: reallocation on five, hover at the feasible tilt, descent and landing [work in progress: the transition is lost]")
+@register("hex-rotor-failure", "Rotor 3 of 6 fails in hover (detected after 50 ms): five-rotor flight along the one lift axis, descent and landing")
 def run_hex_rotor_failure(options: RunOptions) -> ScenarioReport:
     report = ScenarioReport("hex-rotor-failure")
     result = rotor_failure(options.duration or 12.0, recorder=options.recorder)
