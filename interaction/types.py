@@ -165,6 +165,16 @@ class TaskDynamics:
             raise ShapeError(f"TaskDynamics must be inertia (n, n), bias_wrench (n,), gravity_wrench (n,) arrays, got {shapes}")
 
     @classmethod
+    def trusted(cls, inertia: np.ndarray, bias_wrench: np.ndarray, gravity_wrench: np.ndarray) -> "TaskDynamics":
+        """Build without the shape check, for platforms whose arrays are right by construction
+        (the per-tick path); everything else should use the checked constructor."""
+        dynamics = object.__new__(cls)
+        object.__setattr__(dynamics, "inertia", inertia)
+        object.__setattr__(dynamics, "bias_wrench", bias_wrench)
+        object.__setattr__(dynamics, "gravity_wrench", gravity_wrench)
+        return dynamics
+
+    @classmethod
     def free(cls, inertia: np.ndarray) -> "TaskDynamics":
         """A plant with inertia Λ and no bias or gravity (a point mass or body in free space)."""
         n = inertia.shape[0]

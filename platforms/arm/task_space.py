@@ -90,19 +90,21 @@ class ArmTaskSpace:
         inertia = self._regularized_inverse(jacobian @ minv_jt)
         self.inertia = inertia
         jm = minv_jt.T  # J M⁻¹ (M symmetric)
-        self.dynamics = TaskDynamics(inertia, inertia @ (jm @ self.bias_torque - accel_bias), inertia @ (jm @ gravity))
+        self.dynamics = TaskDynamics.trusted(inertia, inertia @ (jm @ self.bias_torque - accel_bias), inertia @ (jm @ gravity))
 
     def _regularized_inverse(self, inertia_inv: np.ndarray) -> np.ndarray:
-        eigenvalues, _, info = lapack.dsyevd(inertia_inv, compute_v=0)  # ascending
+        # Fast path: for SPD A, cond(A) ≤ tr(A) tr(A⁻¹), so when that bound is below κ_max the exact
+        # inverse (through Cholesky) is what the rule gives; otherwise decide on the eigenvalues.
+        cholesky, info = lapack.dpotrf(inertia_inv, lower=0)
+        if info == 0:
+            inverse, _ = lapack.dpotrs(cholesky, self._identity, lower=0)
+            if inertia_inv.trace() * inverse.trace() < self.condition_limit:
+                self.regularized_modes = 0
+                return inverse
+        eigenvalues, vectors, info = lapack.dsyevd(inertia_inv)  # ascending
         if info != 0 or not math.isfinite(eigenvalues[-1]) or eigenvalues[-1] <= 0.0:
             raise ConfigurationError("task-space inverse inertia has no eigen decomposition (non-finite state?)")
         floor = eigenvalues[-1] / self.condition_limit
-        if eigenvalues[0] >= floor:  # the usual case: the exact inverse, through Cholesky
-            self.regularized_modes = 0
-            cholesky, _ = lapack.dpotrf(inertia_inv, lower=0)
-            inverse, _ = lapack.dpotrs(cholesky, self._identity, lower=0)
-            return inverse
-        eigenvalues, vectors, _ = lapack.dsyevd(inertia_inv)
         soft = eigenvalues < floor
         self.regularized_modes = int(np.count_nonzero(soft))
         inverted = np.where(soft, np.maximum(eigenvalues, 0.0) / floor**2, 1.0 / np.maximum(eigenvalues, floor))
