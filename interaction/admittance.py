@@ -9,8 +9,9 @@ Discretisation: exact zero-order hold. The state x = (z, ż) obeys ẋ = A x + B
 A = [[0, I], [−𝔐⁻¹𝔎, −𝔐⁻¹𝔅]], B = [0; 𝔐⁻¹]; with u held over a period h,
 x_{k+1} = Φ x_k + Γ u_k, Φ = e^{Ah}, Γ = ∫₀ʰ e^{As} ds B (one matrix exponential of the augmented
 system, computed once). The eigenvalues of Φ are e^{λh}: inside the unit circle for every
-period whenever the continuous system is stable (𝔐, 𝔅 ≻ 0, 𝔎 ⪰ 0), and the step response is
-exact at the sample instants. Nothing is lost to numerical damping, unlike backward Euler.
+period whenever the continuous system is asymptotically stable (𝔐, 𝔅, 𝔎 ≻ 0); with 𝔎 = 0 (hand
+guiding) the position modes are integrators and their eigenvalue is exactly 1, as in continuous
+time. The step response is exact at the sample instants. Nothing is lost to numerical damping, unlike backward Euler.
 
 On SE(3), z are the coordinates e of H_t = T_d⁻¹ T_t given by the chosen pose-error model
 (exponential coordinates by default): T_t = T_d H(e), the relative body twist is ν = E(e) ė, and

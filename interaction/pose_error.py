@@ -109,6 +109,9 @@ def _zyx_rate_matrix(angles: np.ndarray) -> np.ndarray:
     return np.array(((cy * cp, -sy, 0.0), (sy * cp, cy, 0.0), (-sp, 0.0, 1.0)))
 
 
+_EULER_SINGULAR = 1e-9  # |cos(pitch)| below which the ZYX rate matrix is treated as singular
+
+
 class EulerError:
     """Seed 001 eq. (3): e = (o_{d,e}^d, φ_{d,e}), position and ZYX angles of R_e^d, in Σ_d.
 
@@ -138,21 +141,25 @@ class EulerError:
         return out
 
     def error_jacobian(self, H_desired_tool: pin.SE3) -> np.ndarray:
-        """J with ė = J Ṽ; raises nothing, returns Inf entries at the singularity."""
+        """J with ė = J Ṽ; Inf entries within 1e-9 of the singularity (|cos pitch| < 1e-9), so
+        the law's safe action takes over there; elsewhere finite, growing like 1/cos(pitch)."""
         R = H_desired_tool.rotation
         angles = _zyx_angles(R)
         out = np.zeros((6, 6))
         out[:3, :3] = R
-        with np.errstate(divide="ignore", invalid="ignore"):
-            try:
-                out[3:, 3:] = np.linalg.solve(_zyx_rate_matrix(angles), R)
-            except np.linalg.LinAlgError:
-                out[3:, 3:] = np.inf
+        if abs(np.cos(angles[1])) < _EULER_SINGULAR:
+            out[3:, 3:] = np.inf
+        else:
+            out[3:, 3:] = np.linalg.solve(_zyx_rate_matrix(angles), R)
         return out
 
     def restoring_wrench(self, H_desired_tool: pin.SE3) -> np.ndarray:
+        """−Jᵀ 𝔎 e; at the singularity a NaN wrench, which the law's safe action answers."""
         error = self.coordinates(H_desired_tool)
-        return -(self.error_jacobian(H_desired_tool).T @ (self.stiffness @ error))
+        jacobian = self.error_jacobian(H_desired_tool)
+        if not np.isfinite(jacobian[5, 5]):
+            return np.full(6, np.nan)
+        return -(jacobian.T @ (self.stiffness @ error))
 
     def energy(self, H_desired_tool: pin.SE3) -> float:
         error = self.coordinates(H_desired_tool)

@@ -67,6 +67,7 @@ class ArmSim:
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[: self.nv_arm] = q0
         mujoco.mj_forward(self.model, self.data)
+        self._remember_sensor_state()
 
     @property
     def time(self) -> float:
@@ -87,7 +88,14 @@ class ArmSim:
         for _ in range(physics_substeps(period, self.physics_period)):
             self.data.ctrl[:] = torque
             self._apply_hand()
+            self._remember_sensor_state()
             mujoco.mj_step(self.model, self.data)
+
+    def _remember_sensor_state(self) -> None:
+        """q, q̇ at which the coming step evaluates its sensors and accelerations: after mj_step,
+        qpos/qvel have moved on by one step while sensordata, qacc and site poses have not."""
+        self._sensor_q = self.data.qpos[: self.nv_arm].copy()
+        self._sensor_dq = self.data.qvel[: self.nv_arm].copy()
 
     def step_servo(self, position_ref: np.ndarray, velocity_ref: np.ndarray, period: float, accel_ref: np.ndarray | None = None) -> None:
         """Run the embedded joint servo (as UR's servoj) for ``period`` seconds.
@@ -99,12 +107,14 @@ class ArmSim:
         accel_ref = np.zeros(self.nv_arm) if accel_ref is None else accel_ref
         n = self.nv_arm
         for _ in range(physics_substeps(period, self.physics_period)):
+            mujoco.mj_step1(self.model, self.data)  # M and the bias at the current state
             q, dq = self.data.qpos[:n], self.data.qvel[:n]
             mujoco.mj_fullM(self.model, self.data, self._mass)
             accel = accel_ref + self._servo_kd * (velocity_ref - dq) + self._servo_kp * (position_ref - q)
             self.data.ctrl[:] = self._mass[:n, :n] @ accel + self.data.qfrc_bias[:n] + self._damping * dq
             self._apply_hand()
-            mujoco.mj_step(self.model, self.data)
+            self._remember_sensor_state()
+            mujoco.mj_step2(self.model, self.data)
 
     def state(self) -> ArmState:
         """Joint state and the F/T wrench at the tool tip (tool gravity compensated)."""
@@ -113,10 +123,12 @@ class ArmSim:
 
     def wrench_ext_tool(self) -> np.ndarray:
         """Environment's wrench on the tool, about the tip, tip frame, from the F/T sensor (see
-        :class:`~sims.ft_sensor.ForceTorqueSensor`; accelerations from the last physics step)."""
+        :class:`~sims.ft_sensor.ForceTorqueSensor`). The reading, the acceleration and the
+        orientation all belong to the state at which the last physics step evaluated them (half a
+        millisecond old, like a sensor's latency); the compensation uses that same state."""
         n = self.nv_arm
         kin, kin_data, fid = self._kinematics.pinocchio, self._kinematics_data, self._kinematics.ft_frame_id
-        pin.forwardKinematics(kin, kin_data, self.data.qpos[:n], self.data.qvel[:n], self.data.qacc[:n])
+        pin.forwardKinematics(kin, kin_data, self._sensor_q, self._sensor_dq, self.data.qacc[:n])
         return TOOL_SENSOR.wrench_at_tip(
             self.data.sensordata[self._ft_slice],
             pin.getFrameVelocity(kin, kin_data, fid, pin.LOCAL),

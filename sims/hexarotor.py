@@ -86,6 +86,7 @@ class HexSim:
             self.data.act[:6] = thrusts
             self.data.ctrl[:6] = thrusts
         mujoco.mj_forward(self.model, self.data)
+        self._sensor_twist = self._twist_body()
 
     @property
     def time(self) -> float:
@@ -108,6 +109,7 @@ class HexSim:
                 push = np.asarray(self.hand(self.time), dtype=float)
                 self.data.xfrc_applied[self._probe, :3] = push
                 self.data.xfrc_applied[self._probe, 3:] = np.cross(self.data.site_xpos[self._tip_site] - self.data.xipos[self._probe], push)
+            self._sensor_twist = self._twist_body()
             mujoco.mj_step(self.model, self.data)
 
     @property
@@ -115,18 +117,28 @@ class HexSim:
         w, x, y, z = self.data.qpos[3:7]
         return pin.SE3(pin.Quaternion(w, x, y, z).toRotationMatrix(), self.data.qpos[:3].copy())
 
+    def _twist_body(self) -> np.ndarray:
+        """Body twist (v, ω) from MuJoCo's free joint (linear velocity in world, angular in body)."""
+        R = self.data.xmat[self._body].reshape(3, 3)
+        return np.r_[R.T @ self.data.qvel[:3], self.data.qvel[3:6]]
+
     def state(self) -> VehicleState:
-        """Pose, body twist and the F/T wrench at the probe tip (probe gravity/inertia compensated)."""
+        """Pose, body twist and the F/T wrench at the probe tip (probe gravity/inertia compensated).
+
+        The F/T reading, the acceleration and the orientation they are compensated with belong to
+        the state at which the last physics step evaluated them (one step old, like a sensor's
+        latency); the pose and twist returned are the current ones.
+        """
         T = self.T_world_body
-        R = T.rotation
-        v_lin_world, omega_body = self.data.qvel[:3], self.data.qvel[3:6]
-        twist_body = np.r_[R.T @ v_lin_world, omega_body]
+        twist_body = np.r_[T.rotation.T @ self.data.qvel[:3], self.data.qvel[3:6]]
+        R_sensed = self.data.xmat[self._body].reshape(3, 3)
+        twist_sensed = self._sensor_twist
         # MuJoCo free joint: linear acceleration in world, angular in body; the body's spatial
         # acceleration (LOCAL) is (Rᵀ p̈ − ω × Rᵀ ṗ, ω̇).
-        accel_body = np.r_[R.T @ self.data.qacc[:3] - np.cross(omega_body, twist_body[:3]), self.data.qacc[3:6]]
-        twist_ft = self._T_body_ft.actInv(pin.Motion(twist_body))
+        accel_body = np.r_[R_sensed.T @ self.data.qacc[:3] - np.cross(twist_sensed[3:], twist_sensed[:3]), self.data.qacc[3:6]]
+        twist_ft = self._T_body_ft.actInv(pin.Motion(twist_sensed))
         accel_ft = self._T_body_ft.actInv(pin.Motion(accel_body))
-        wrench = PROBE_SENSOR.wrench_at_tip(self.data.sensordata[self._ft_slice], twist_ft, accel_ft, R, self.model.opt.gravity)
+        wrench = PROBE_SENSOR.wrench_at_tip(self.data.sensordata[self._ft_slice], twist_ft, accel_ft, R_sensed, self.model.opt.gravity)
         return VehicleState(T, twist_body, accel_body, wrench, self.data.act[:6].copy())
 
     def contact_force_world(self) -> np.ndarray:

@@ -113,3 +113,30 @@ def test_torque_rate_limit(arm) -> None:
     torque_map = TorqueMap(task, period=1e-3, rate_limit=1000.0)
     command = torque_map.torques(WrenchCommand(np.array((0.0, 0.0, 500.0, 0.0, 0.0, 0.0))), np.zeros(6))
     assert np.max(np.abs(command.torque - task.gravity_torque)) <= 1.0 + 1e-12
+
+
+def test_tool_force_sensor_reads_zero_in_free_motion() -> None:
+    """Fast joint motion through the servo, no contact: the compensated F/T reading is zero."""
+    import math
+
+    from sims.arm import ArmSim, build_arm_model
+
+    sim = ArmSim(build_arm_model(None), HOME)
+    worst = 0.0
+    for k in range(1000):
+        t, w = k * 1e-3, 2 * math.pi * 0.8
+        sim.step_servo(HOME + 0.4 * math.sin(w * t), np.full(6, 0.4 * w * math.cos(w * t)), 1e-3, np.full(6, -0.4 * w * w * math.sin(w * t)))
+        worst = max(worst, float(np.max(np.abs(sim.state().wrench_ext_tool))))
+    assert worst < 1e-9
+
+
+def test_nan_joint_state_holds_the_last_torque(arm) -> None:
+    """A NaN q: the task space refuses the update and the torque map repeats the last torque."""
+    task = ArmTaskSpace(arm)
+    assert task.update(HOME, np.zeros(6))
+    torque_map = TorqueMap(task, period=1e-3)
+    first = torque_map.torques(WrenchCommand(task.dynamics.gravity_wrench), np.zeros(6))
+    assert not task.update(np.r_[np.nan, HOME[1:]], np.zeros(6)) and task.invalid_updates == 1
+    held = torque_map.hold()
+    np.testing.assert_array_equal(held.torque, first.torque)
+    assert held.fault.value == "invalid-measurement"

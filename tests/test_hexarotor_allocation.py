@@ -112,3 +112,19 @@ def test_five_rotor_hover_direction_is_producible(hexarotor, failed) -> None:
     np.testing.assert_allclose(result.wrench, wrench, atol=1e-6)
     assert np.all(result.thrusts >= 0) and np.all(result.thrusts <= hexarotor.thrust_max)
     assert 10.0 < np.degrees(np.arccos(u[2])) < 20.0
+
+
+def test_met_demand_is_not_saturated_even_with_a_failed_rotor(hexarotor) -> None:
+    """A failed rotor at 0 N is not saturation: a producible five-rotor hover reports saturated=False."""
+    allocator = Allocator(hexarotor, failed_rotors=(2,))
+    weight = hexarotor.mass * 9.81 * allocator.hover_thrust_direction()
+    result = allocator.allocate(np.r_[weight, np.cross(hexarotor.body.com_body, weight)])
+    assert not result.saturated and 2 in result.at_lower
+
+
+def test_non_finite_wrench_is_refused(hexarotor) -> None:
+    """The allocator refuses a NaN demand with a clear error rather than returning NaN thrusts."""
+    from interaction import ConfigurationError
+
+    with pytest.raises(ConfigurationError, match="finite"):
+        Allocator(hexarotor).allocate(np.array((0.0, np.nan, 30.0, 0.0, 0.0, 0.0)))

@@ -76,3 +76,36 @@ def test_rotor_failure_lands() -> None:
     assert result["touchdown_speed"] < 0.5
     assert result["max_tilt_deg"] < 90.0
     assert result["landing_time"] > 4.0  # after the planned descent, not a fall
+
+
+def test_flight_controller_holds_on_a_nan_sample_and_recovers() -> None:
+    """One NaN position sample: the last wrench is repeated and counted; the integral is not poisoned."""
+    import pinocchio as pin
+
+    from platforms.hexarotor.flight_controller import FlightController, FlightSetpoint
+
+    controller = FlightController(hex_scenarios.vehicle(), period=0.002)
+    setpoint = FlightSetpoint(np.array((0.0, 0.0, 1.5)), np.eye(3))
+    good = pin.SE3(np.eye(3), np.array((0.01, 0.0, 1.5)))
+    first = controller.wrench(good, np.zeros(6), setpoint)
+    bad = pin.SE3(np.eye(3), np.array((np.nan, 0.0, 1.5)))
+    held = controller.wrench(bad, np.zeros(6), setpoint)
+    np.testing.assert_array_equal(held, first)
+    after = controller.wrench(good, np.zeros(6), setpoint)
+    assert np.all(np.isfinite(after)) and controller.invalid_measurements == 1
+
+
+def test_probe_force_sensor_reads_zero_in_free_flight() -> None:
+    """Aggressive free flight: the compensated F/T reading is zero (no phantom wrench)."""
+    from interaction.trajectory import min_jerk
+    from platforms.hexarotor.flight_controller import FlightSetpoint
+
+    sim = hex_scenarios.new_sim()
+    loop = hex_scenarios.FlightLoop(sim)
+    worst = 0.0
+    for _ in range(1000):
+        s, ds, dds = min_jerk(sim.time / 1.0)
+        step = np.array((1.0, 0.5, 0.0))
+        loop.fly(FlightSetpoint(hex_scenarios.HOVER + s * step, np.eye(3), ds * step, dds * step))
+        worst = max(worst, float(np.max(np.abs(sim.state().wrench_ext_tool))))
+    assert worst < 1e-9

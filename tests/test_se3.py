@@ -113,9 +113,9 @@ def test_euler_law_at_the_singularity_holds_a_finite_command() -> None:
     first = law.step(ToolState(pin.SE3(pin.rpy.rpyToMatrix(0.1, 0.3, 0.0), np.zeros(3)), np.zeros(6), np.zeros(6)), PoseReference(pin.SE3.Identity()), dynamics)
     singular = law.step(ToolState(pin.SE3(pin.rpy.rpyToMatrix(0.1, math.pi / 2, 0.0), np.zeros(3)), np.zeros(6), np.zeros(6)), PoseReference(pin.SE3.Identity()), dynamics)
     assert np.all(np.isfinite(singular.wrench))
-    if singular.fault.value != "none":
-        np.testing.assert_array_equal(singular.wrench, first.wrench)
-        assert law.diagnostics.nonfinite_results == 1
+    assert singular.fault.value == "nonfinite-result"
+    np.testing.assert_array_equal(singular.wrench, first.wrench)
+    assert law.diagnostics.nonfinite_results == 1
 
 
 @pytest.mark.parametrize(("name", "wrench", "axis"), [("translation", np.array((1.0, 0, 0, 0, 0, 0)), 0), ("rotation", np.array((0, 0, 0, 0, 0, 0.02)), 5)])

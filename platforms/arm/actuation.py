@@ -59,6 +59,12 @@ class TorqueMap:
         """Forget the previous torque (the next call starts from g(q) again)."""
         self._previous = None
 
+    def hold(self) -> TorqueCommand:
+        """The safe action when the joint state is not usable: repeat the last torque (the last
+        gravity torque before the first command), flagged INVALID_MEASUREMENT."""
+        previous = self.task_space.gravity_torque if self._previous is None else self._previous
+        return TorqueCommand(previous, Limited.NONE, Fault.INVALID_MEASUREMENT)
+
     def torques(self, command: WrenchCommand, velocity: np.ndarray, position: np.ndarray | None = None) -> TorqueCommand:
         """τ for this tick from the law's command (see the module docstring)."""
         ts = self.task_space

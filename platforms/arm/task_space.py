@@ -24,6 +24,7 @@ import scipy.linalg.lapack as lapack
 
 from interaction.errors import ConfigurationError, ShapeError
 from interaction.types import TaskDynamics, ToolState
+from interaction.validation import all_finite
 from platforms.arm.model import ArmModel
 
 
@@ -59,12 +60,21 @@ class ArmTaskSpace:
         self._identity = np.eye(self.dimension)
         self.regularized_modes = 0
         """How many modes the last update damped (0 away from singularities)."""
+        self.invalid_updates = 0
+        """Updates refused because q or q̇ was not finite."""
 
-    def update(self, position: np.ndarray, velocity: np.ndarray) -> None:
-        """Compute pose, twist, Jacobian, M, c, g and Λ, μ, γ at (q, q̇)."""
+    def update(self, position: np.ndarray, velocity: np.ndarray) -> bool:
+        """Compute pose, twist, Jacobian, M, c, g and Λ, μ, γ at (q, q̇).
+
+        Returns False, and keeps the previous values, when q or q̇ is not finite: the caller then
+        takes its safe action (``TorqueMap.hold``) instead of running a law on garbage.
+        """
         model, data, fid = self.model.pinocchio, self._data, self.model.tool_frame_id
         if position.shape != (model.nq,) or velocity.shape != (model.nv,):
             raise ShapeError(f"q and q̇ must have shape ({model.nq},), got {position.shape}, {velocity.shape}")
+        if not all_finite(position, velocity):
+            self.invalid_updates += 1
+            return False
         pin.computeAllTerms(model, data, position, velocity)  # M (upper triangle), nle, joint Jacobians
         pin.forwardKinematics(model, data, position, velocity, self._zero)  # data.a: the J̇q̇ accelerations
         pin.updateFramePlacement(model, data, fid)
@@ -84,13 +94,13 @@ class ArmTaskSpace:
         cholesky, info = lapack.dpotrf(data.M, lower=0)  # reads the upper triangle crba filled
         if info != 0:
             raise ConfigurationError(f"the mass matrix is not positive definite at q = {position.tolist()}")
-        self._cholesky = cholesky
         minv_jt, _ = lapack.dpotrs(cholesky, jacobian.T, lower=0)  # M⁻¹ Jᵀ
         self.minv_jt = minv_jt
         inertia = self._regularized_inverse(jacobian @ minv_jt)
         self.inertia = inertia
         jm = minv_jt.T  # J M⁻¹ (M symmetric)
         self.dynamics = TaskDynamics.trusted(inertia, inertia @ (jm @ self.bias_torque - accel_bias), inertia @ (jm @ gravity))
+        return True
 
     def _regularized_inverse(self, inertia_inv: np.ndarray) -> np.ndarray:
         # Fast path: for SPD A, cond(A) ≤ tr(A) tr(A⁻¹), so when that bound is below κ_max the exact

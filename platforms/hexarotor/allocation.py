@@ -31,7 +31,7 @@ class Allocation(NamedTuple):
     Attributes:
         thrusts: f, one per rotor [N].
         wrench: A f, the body wrench actually produced (about the body origin) [N, N·m].
-        saturated: True when the demand was infeasible (the QP ran and some bound is active).
+        saturated: True when the demand was infeasible: the produced wrench differs from it.
         at_lower: indices of rotors at 0 N.
         at_upper: indices of rotors at f_max.
     """
@@ -102,6 +102,8 @@ class Allocator:
         """Thrusts for a body wrench (about the body origin, body frame)."""
         if wrench_body.shape != (6,):
             raise ConfigurationError(f"wrench_body must have shape (6,), got {wrench_body.shape}")
+        if not np.all(np.isfinite(wrench_body)):
+            raise ConfigurationError(f"wrench_body must be finite, got {wrench_body.tolist()}")
         if self._A_inv is not None:
             thrusts = self._A_inv @ wrench_body
             if np.all(thrusts >= 0.0) and np.all(thrusts <= self._upper):
@@ -113,4 +115,7 @@ class Allocator:
         tolerance = 1e-7 * self._upper.max()
         at_lower = tuple(int(i) for i in np.flatnonzero(thrusts <= self._lower + tolerance))
         at_upper = tuple(int(i) for i in np.flatnonzero((thrusts >= self._upper - tolerance) & (self._upper > 0)))
-        return Allocation(thrusts, self.A @ thrusts, True, at_lower, at_upper)
+        achieved = self.A @ thrusts
+        # Infeasible means the demand was not met (a failed rotor at 0 N alone is not saturation).
+        saturated = bool(np.max(np.abs(achieved - wrench_body)) > 1e-5 * (1.0 + np.max(np.abs(wrench_body))))
+        return Allocation(thrusts, achieved, saturated, at_lower, at_upper)

@@ -7,7 +7,9 @@ e_R = ½ vee(R_dᵀ R − Rᵀ R_d), e_ω = ω − Rᵀ R_d ω_d,
 τ = −K_R e_R − K_ω e_ω + ω × J ω + J (Rᵀ R_d ω̇_d − ω̂ Rᵀ R_d ω_d). Because all six wrench
 components are actuated, position and attitude are set independently (a tilted hover is a
 setpoint, not a manoeuvre). The body wrench is taken about the body origin: the force acts at the
-centre of mass c, so τ_origin = τ + c × f_body.
+centre of mass c, so τ_origin = τ + c × f_body. Safe action: a non-finite state or setpoint makes
+it repeat its last valid wrench (hover thrust before the first), counted in ``invalid_measurements``;
+the position integral is left untouched.
 
 With a failed rotor the vehicle can only lift along one body direction u (the allocator's
 ``hover_thrust_direction``): setting ``thrust_axis = u`` makes the controller fly it like a
@@ -24,6 +26,7 @@ import pinocchio as pin
 
 from interaction.errors import ConfigurationError
 from interaction.spatial import cross3, vee_antisymmetric
+from interaction.validation import all_finite
 from platforms.hexarotor.model import HexarotorModel
 
 _ZERO3 = np.zeros(3)
@@ -90,6 +93,9 @@ class FlightController:
         self._com = model.body.com_body
         self._gravity = model.body.gravity_world
         self._integral = np.zeros(3)
+        self._last = np.r_[0.0, 0.0, self._mass * -self._gravity[2], 0.0, 0.0, 0.0]
+        self.invalid_measurements = 0
+        """Ticks on which the state or setpoint was not finite (the last wrench was held)."""
         self.thrust_axis: np.ndarray | None = None
         """Body direction of the only producible lift (after a rotor failure); None: fully actuated."""
 
@@ -114,6 +120,9 @@ class FlightController:
                 when given it is cancelled (feed-forward), so an outer admittance loop alone
                 decides how the vehicle yields to it.
         """
+        if not all_finite(T_world_body.homogeneous.ravel(), twist_body, setpoint.position, setpoint.attitude.ravel(), setpoint.velocity, setpoint.accel):
+            self.invalid_measurements += 1
+            return self._last.copy()  # safe action: hold the last valid wrench (hover before the first)
         g = self.gains
         R = T_world_body.rotation
         position_error = setpoint.position - T_world_body.translation
@@ -134,7 +143,10 @@ class FlightController:
         J = self._inertia
         torque = J @ (-g.attitude * attitude_error - g.rate * rate_error + R_rel @ setpoint.angular_accel - cross3(omega, omega_desired)) + cross3(omega, J @ omega)
         wrench = np.concatenate((force_body, torque + cross3(self._com, force_body)))
-        return wrench if measured_wrench_body is None else wrench - measured_wrench_body
+        if measured_wrench_body is not None and all_finite(measured_wrench_body):
+            wrench = wrench - measured_wrench_body
+        self._last = wrench
+        return wrench
 
     def _thrust_axis_attitude(self, force_world: np.ndarray, heading: np.ndarray) -> np.ndarray:
         """R with R u along force_world and the heading of ``heading``'s x axis (Lee et al.)."""

@@ -19,7 +19,7 @@
 -->
 <mujoco model="tilted_hexarotor">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.001" integrator="RK4" gravity="0 0 -9.81"/>
+  <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81"/>
 
   <default>
     <default class="frame">

@@ -23,6 +23,7 @@ from interaction import (
     SpatialAdmittance,
     SpatialImpedance,
     ToolState,
+    TorqueCommand,
     TorqueLimits,
     WrenchCommand,
     WrenchLimits,
@@ -59,14 +60,16 @@ class TorqueLoop:
         self.joint_accel = joint_accel
         self.last_state: ToolState | None = None
 
-    def tick(self) -> WrenchCommand:
+    def tick(self) -> TorqueCommand:
         measured = self.sim.state()
-        self.task.update(measured.position, measured.velocity)
-        tool = self.task.tool_state(measured.wrench_ext_tool, measured.acceleration if self.joint_accel else None)
-        self.last_state = tool
-        command = self.law_step(tool, self.task.dynamics)
-        self.sim.step_torque(self.torque_map.torques(command, measured.velocity).torque, PERIOD)
-        return command
+        if not self.task.update(measured.position, measured.velocity):
+            torque = self.torque_map.hold()
+        else:
+            tool = self.task.tool_state(measured.wrench_ext_tool, measured.acceleration if self.joint_accel else None)
+            self.last_state = tool
+            torque = self.torque_map.torques(self.law_step(tool, self.task.dynamics), measured.velocity)
+        self.sim.step_torque(torque.torque, PERIOD)
+        return torque
 
 
 def _gains_for(stiffness: np.ndarray, inertia: np.ndarray, damping_ratio: float) -> ImpedanceGains:
