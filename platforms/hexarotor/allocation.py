@@ -19,6 +19,7 @@ import daqp
 import numpy as np
 
 from interaction.errors import ConfigurationError
+from interaction.validation import all_finite
 from platforms.hexarotor.model import HexarotorModel
 
 DEFAULT_PRIORITY = np.array((10.0, 1.0, 10.0, 100.0, 100.0, 100.0))
@@ -102,11 +103,11 @@ class Allocator:
         """Thrusts for a body wrench (about the body origin, body frame)."""
         if wrench_body.shape != (6,):
             raise ConfigurationError(f"wrench_body must have shape (6,), got {wrench_body.shape}")
-        if not np.all(np.isfinite(wrench_body)):
+        if not all_finite(wrench_body):
             raise ConfigurationError(f"wrench_body must be finite, got {wrench_body.tolist()}")
         if self._A_inv is not None:
             thrusts = self._A_inv @ wrench_body
-            if np.all(thrusts >= 0.0) and np.all(thrusts <= self._upper):
+            if thrusts.min() >= 0.0 and (self._upper - thrusts).min() >= 0.0:
                 return Allocation(thrusts, wrench_body.copy(), False, (), ())
         thrusts, _, exitflag, _ = daqp.solve(self._H, -(self._AtS2 @ wrench_body), self._no_constraints, self._upper, self._lower)
         if exitflag < 1:
