@@ -20,7 +20,8 @@ from sims.mujoco_tools import contact_force_on_geom, force_torque_slice, physics
 from sims.surfaces import Surface, add_surface
 
 PROBE_SENSOR = ForceTorqueSensor(
-    tool_inertia=pin.Inertia(0.1, np.array((0.2, 0.0, 0.0)), np.diag((1e-5, 1.4e-3, 1.4e-3))),  # the MJCF's probe body
+    # The MJCF's probe body plus its tip ball (5 g at 0.40 m; a sphere's spin does not load the probe).
+    tool_inertia=pin.Inertia(0.1, np.array((0.2, 0.0, 0.0)), np.diag((1e-5, 1.4e-3, 1.4e-3))) + pin.Inertia(0.005, np.array((0.4, 0.0, 0.0)), np.zeros((3, 3))),
     T_sensor_tip=pin.SE3(pin.rpy.rpyToMatrix(0.0, np.pi / 2, 0.0), np.array((0.41, 0.0, 0.0))),
 )
 DRAG = 0.3  # linear drag coefficient [N·s/m]
@@ -28,7 +29,7 @@ DRAG = 0.3  # linear drag coefficient [N·s/m]
 
 def wall(x: float = 2.0, *, height: float = 1.5, stiffness: float = 5000.0, friction: float = 0.3, contact_timeconst: float = 0.01) -> Surface:
     """A vertical wall at ``x`` [m] facing −x (the vehicle approaches from x < ``x``)."""
-    return Surface("wall", (x, 0.0, height), (-1.0, 0.0, 0.0), stiffness, None, contact_timeconst, friction)
+    return Surface("wall", (x, 0.0, height), (-1.0, 0.0, 0.0), stiffness, None, contact_timeconst, friction, extent=1.0)
 
 
 def build_hexarotor_model(surface: Surface | None = None, *, timestep: float = 0.001) -> mujoco.MjModel:

@@ -24,14 +24,15 @@ class Surface:
     """A plate the tool can touch.
 
     Attributes:
-        kind: "table" (horizontal, normal +z) or "board" (vertical, normal ±x).
+        kind: "table" (horizontal, normal +z), "board" or "wall" (vertical, normal ±x).
         face: a point of the contact face, world frame [m].
         normal: unit outward normal of the face, world frame.
         stiffness: K_env of the plate's mounting spring along the normal [N/m]; inf: rigid.
         damping: damping of the mounting [N·s/m]; None: critical for the plate's mass.
-        mass: the plate's mass [kg].
         contact_timeconst: solref time constant of the tip contact [s] (≥ 2 physics steps).
         friction: sliding friction coefficient of the tip contact.
+        mass: the plate's mass [kg].
+        extent: half the side of the square plate [m].
     """
 
     kind: str
@@ -42,6 +43,7 @@ class Surface:
     contact_timeconst: float = 0.002
     friction: float = 0.2
     mass: float = 2.0
+    extent: float = 0.3
 
     @property
     def mount_damping(self) -> float:
@@ -70,7 +72,7 @@ def add_surface(spec: mujoco.MjSpec, surface: Surface, timestep: float) -> None:
     plate.inertia = [1e-3, 1e-3, 1e-3]
     if math.isfinite(surface.stiffness):
         plate.add_joint(name="plate_normal", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=list(normal), stiffness=surface.stiffness, damping=surface.mount_damping)
-    half = [0.3, 0.3, thickness] if surface.kind == "table" else [thickness, 0.3, 0.3]
+    half = [surface.extent, surface.extent, thickness] if surface.kind == "table" else [thickness, surface.extent, surface.extent]
     plate.add_geom(
         name="plate_geom",
         type=mujoco.mjtGeom.mjGEOM_BOX,

@@ -38,7 +38,8 @@ def test_allocation_equals_mujoco_moment_arms(hexarotor) -> None:
         R = data.xmat[model.body("airframe").id].reshape(3, 3)
         moment = _mujoco_moment(model, data)  # free joint: force in world axes, torque in body axes
         np.testing.assert_allclose(R.T @ moment[:, :3].T, hexarotor.allocation[:3], atol=1e-9)
-        np.testing.assert_allclose(moment[:, 3:].T, hexarotor.allocation[3:], atol=1e-9)
+        np.testing.assert_allclose(moment[:, 3:6].T, hexarotor.allocation[3:], atol=1e-9)
+        np.testing.assert_allclose(moment[:, 6:], 0.0, atol=1e-12)  # the tip ball's joint takes nothing
 
 
 def _with_tilts(model: HexarotorModel, tilts: np.ndarray) -> HexarotorModel:

@@ -96,7 +96,8 @@ def test_flight_controller_holds_on_a_nan_sample_and_recovers() -> None:
 
 
 def test_probe_force_sensor_reads_zero_in_free_flight() -> None:
-    """Aggressive free flight: the compensated F/T reading is zero (no phantom wrench)."""
+    """Aggressive free flight: the compensated F/T reading is zero (no phantom wrench) to 1 µN:
+    what remains is the tip ball's own spin through its socket (2e-7 kg·m², damping 1e-6)."""
     from interaction.trajectory import min_jerk
     from platforms.hexarotor.flight_controller import FlightSetpoint
 
@@ -108,4 +109,15 @@ def test_probe_force_sensor_reads_zero_in_free_flight() -> None:
         step = np.array((1.0, 0.5, 0.0))
         loop.fly(FlightSetpoint(hex_scenarios.HOVER + s * step, np.eye(3), ds * step, dds * step))
         worst = max(worst, float(np.max(np.abs(sim.state().wrench_ext_tool))))
-    assert worst < 1e-9
+    assert worst < 1e-6
+
+
+def test_wall_contact_task() -> None:
+    """Approach, touch, hold 5 N for 10 s, slide 0.3 m on a wall with friction 0.3, retreat:
+    steady error ≤ 0.3 N, RMS ≤ 0.5 N, no contact loss, impact ≤ 2× the set point."""
+    result = hex_scenarios.wall_contact()
+    assert result["force_steady_error"] <= 0.3
+    assert result["force_rms_error"] <= 0.5
+    assert result["contact_losses"] == 0
+    assert result["impact_peak_ratio"] <= 2.0
+    assert result["slide_distance"] >= 0.3

@@ -13,8 +13,9 @@
   leaves margin for a 20 deg tilted hover (the most loaded rotors then need 14.8 N).
   Mass 3.5 kg (airframe 3.4 kg + probe 0.1 kg), explicit inertia. The probe points forward along
   body x; its 6-axis F/T sensor sits at its base (site "ft_site"); its contact tip is the
-  interaction frame "probe_tip", whose z axis points along the probe. The tip collides with
-  surfaces (contype 1), three landing-gear spheres with the floor (contype 2), nothing else.
+  interaction frame "probe_tip", whose z axis points along the probe; the tip is a ball caster
+  (a 10 mm ball in a socket) that rolls along surfaces. The ball collides with surfaces
+  (contype 1), three landing-gear spheres with the floor (contype 2), nothing else.
   Angles in radians.
 -->
 <mujoco model="tilted_hexarotor">
@@ -52,8 +53,13 @@
         <inertial pos="0.2 0 0" mass="0.1" diaginertia="0.00001 0.0014 0.0014"/>
         <site name="ft_site" pos="0 0 0"/>
         <geom class="frame" fromto="0 0 0 0.39 0 0" size="0.008" rgba="0.8 0.8 0.8 1"/>
-        <geom name="probe_tip_geom" type="sphere" size="0.01" pos="0.40 0 0" contype="1" conaffinity="1" rgba="0.9 0.2 0.2 1"/>
         <site name="probe_tip" pos="0.41 0 0" quat="0.707106781 0 0.707106781 0"/>
+        <!-- the tip is a ball caster: a 10 mm ball in a socket, so it rolls along a surface instead of dragging -->
+        <body name="tip_ball" pos="0.40 0 0">
+          <inertial pos="0 0 0" mass="0.005" diaginertia="2e-7 2e-7 2e-7"/>
+          <joint name="tip_ball" type="ball" damping="1e-6"/>
+          <geom name="probe_tip_geom" type="sphere" size="0.01" contype="1" conaffinity="1" rgba="0.9 0.2 0.2 1"/>
+        </body>
       </body>
     </body>
   </worldbody>

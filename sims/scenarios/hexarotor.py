@@ -227,7 +227,7 @@ def probe_axis_constraint() -> np.ndarray:
     return np.array(((0.0, 0.0, 1.0, 0.0, 0.0, 0.0),))
 
 
-def wall_contact(recorder=None, progress=None, *, hold: float = 10.0, slide: float = 0.3, slide_speed: float = 0.05) -> dict[str, float]:
+def wall_contact(recorder=None, progress=None, *, hold: float = 10.0, slide: float = 0.31, slide_speed: float = 0.05) -> dict[str, float]:
     """The whole task; figures from first contact to the start of the retreat."""
     start_body = pin.SE3(np.eye(3), np.array((1.0, 0.0, HOVER[2])))
     sim = new_sim(wall(WALL_X, height=HOVER[2], stiffness=5000.0, friction=WALL_FRICTION, contact_timeconst=WALL_CONTACT_TIMECONST), start_body)
@@ -303,7 +303,7 @@ def _wall_figures(times, forces, tip_y, setpoint, t_slide, t_retreat, slide_time
     }
 
 
-@register("hex-wall-contact", "Approach a wall, touch with the probe, hold 5 N for 10 s, slide 0.3 m, retreat (hybrid motion/force) [work in progress: the slide fails]")
+@register("hex-wall-contact", "Approach a wall, touch with the probe, hold 5 N for 10 s, slide 0.3 m, retreat (hybrid motion/force)", in_demo=True)
 def run_hex_wall_contact(options: RunOptions) -> ScenarioReport:
     report = ScenarioReport("hex-wall-contact")
     options.progress.start("wall contact")
