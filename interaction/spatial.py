@@ -22,11 +22,6 @@ def twist_cross(twist_a: np.ndarray, twist_b: np.ndarray) -> np.ndarray:
     return pin.Motion(twist_a).cross(pin.Motion(twist_b)).vector
 
 
-def twist_cross_wrench(twist: np.ndarray, wrench: np.ndarray) -> np.ndarray:
-    """-ad_Vᵀ W = (ω × f, v × f + ω × τ): the dual cross product, both in the same frame."""
-    return pin.Motion(twist).cross(pin.Force(wrench)).vector
-
-
 def vee_antisymmetric(matrix: np.ndarray) -> np.ndarray:
     """vee(as(A)): the vector of the antisymmetric part as(A) = (A − Aᵀ)/2 (seed 003's "as")."""
     return 0.5 * np.array(

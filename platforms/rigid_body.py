@@ -16,12 +16,12 @@ import numpy as np
 import pinocchio as pin
 
 from interaction.errors import ConfigurationError
-from interaction.spatial import cross3, twist_cross_wrench
 from interaction.types import TaskDynamics
 from interaction.validation import as_matrix, as_vector, check_symmetric_definite
 
 GRAVITY_WORLD = np.array((0.0, 0.0, -9.81))
 """Gravitational acceleration in the z-up world frame [m/s²]."""
+_ZERO3 = np.zeros(3)
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,7 @@ class RigidBody:
     com_body: np.ndarray = field(default_factory=lambda: np.zeros(3))
     inertia_tool: np.ndarray = field(init=False, repr=False, compare=False)
     com_tool: np.ndarray = field(init=False, repr=False, compare=False)
+    _inertia_tool_pin: pin.Inertia = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.mass) and self.mass > 0):
@@ -53,14 +54,19 @@ class RigidBody:
         object.__setattr__(self, "gravity_world", as_vector("gravity_world", self.gravity_world, 3))
         object.__setattr__(self, "com_body", as_vector("com_body", self.com_body, 3))
         body_inertia = pin.Inertia(float(self.mass), self.com_body.copy(), inertia_com)
-        tool_inertia = self.T_body_tool.actInv(body_inertia).matrix()
+        tool_inertia_pin = self.T_body_tool.actInv(body_inertia)
+        tool_inertia = tool_inertia_pin.matrix()
         tool_inertia.setflags(write=False)
         object.__setattr__(self, "inertia_tool", tool_inertia)
+        object.__setattr__(self, "_inertia_tool_pin", tool_inertia_pin)
         object.__setattr__(self, "com_tool", as_vector("com_tool", self.T_body_tool.actInv(self.com_body.copy()), 3))
 
     def task_dynamics(self, T_world_tool: pin.SE3, twist_tool: np.ndarray) -> TaskDynamics:
-        """Λ, μ, γ at the tool frame for the body at this pose and body twist (tool frame)."""
-        inertia = self.inertia_tool
-        gravity_force_tool = self.mass * (T_world_tool.rotation.T @ self.gravity_world)
-        gravity_wrench = np.concatenate((gravity_force_tool, cross3(self.com_tool, gravity_force_tool)))
-        return TaskDynamics(inertia, twist_cross_wrench(twist_tool, inertia @ twist_tool), -gravity_wrench)
+        """Λ, μ, γ at the tool frame for the body at this pose and body twist (tool frame).
+
+        Gravity enters as an acceleration: the gravity wrench about the tool is I (Rᵀg, 0).
+        """
+        inertia = self._inertia_tool_pin
+        twist = pin.Motion(twist_tool)
+        gravity_wrench = inertia * pin.Motion(T_world_tool.rotation.T @ self.gravity_world, _ZERO3)
+        return TaskDynamics.trusted(self.inertia_tool, twist.cross(inertia * twist).vector, -gravity_wrench.vector)
