@@ -1,4 +1,5 @@
-"""Closed forms of a mass–spring–damper and identification of one from a step response.
+"""Closed forms of a mass–spring–damper, identification of one from a response, and the other
+figures read off simulated records (relative errors, contact losses).
 
 Used to read an apparent impedance (𝔐, 𝔅, 𝔎) off a simulated response and to compare it with
 the law's gains (seed 000: the behaviour m q̈ + b q̇ + k q = f).
@@ -88,6 +89,12 @@ def identify_least_squares(accel: np.ndarray, velocity: np.ndarray, position: np
     regressors = np.column_stack((accel, velocity, position))
     (mass, damping, stiffness), *_ = np.linalg.lstsq(regressors, np.broadcast_to(force, accel.shape), rcond=None)
     return SecondOrder(float(mass), float(damping), float(stiffness))
+
+
+def contact_losses(normal_force: np.ndarray) -> int:
+    """How often a normal-force record (≥ 0 while touching) drops from > 0 to ≤ 0: lost contacts."""
+    touching = normal_force > 0
+    return int(np.count_nonzero(touching[:-1] & ~touching[1:]))
 
 
 def relative_error(value: float, expected: float) -> float:

@@ -121,3 +121,23 @@ def test_wall_contact_task() -> None:
     assert result["contact_losses"] == 0
     assert result["impact_peak_ratio"] <= 2.0
     assert result["slide_distance"] >= 0.3
+
+
+def test_vehicle_pose_round_trips_through_mujoco_quaternion_order() -> None:
+    """reset(T) writes MuJoCo's (w, x, y, z); T_world_body reads it back and agrees with xmat."""
+    import pinocchio as pin
+
+    from sims.hexarotor import HexSim, build_hexarotor_model
+
+    T = pin.SE3(pin.rpy.rpyToMatrix(0.3, -0.2, 1.1), np.array((0.4, -0.2, 1.5)))
+    sim = HexSim(build_hexarotor_model(), T)
+    np.testing.assert_allclose(sim.T_world_body.homogeneous, T.homogeneous, atol=1e-12)
+    np.testing.assert_allclose(sim.data.xmat[sim.model.body("airframe").id].reshape(3, 3), T.rotation, atol=1e-12)
+
+
+def test_contact_losses_counts_drops_to_zero() -> None:
+    """Two separations in a record → 2; a record that never leaves the surface → 0."""
+    from sims.identification import contact_losses
+
+    assert contact_losses(np.array((0.0, 1.0, 2.0, 0.0, 0.0, 3.0, 0.0))) == 2
+    assert contact_losses(np.array((1.0, 2.0, 3.0))) == 0

@@ -35,7 +35,7 @@ from platforms.arm.inverse_kinematics import ResolvedRate, solve_pose
 from platforms.arm.model import HOME
 from sims.arm import ArmSim, build_arm_model
 from sims.surfaces import board, table
-from sims.identification import identify_least_squares, relative_error
+from sims.identification import contact_losses, identify_least_squares, relative_error
 from sims.report import Metric, ScenarioReport, Table
 from sims.scenarios import RunOptions, register
 
@@ -72,10 +72,6 @@ class TorqueLoop:
         return torque
 
 
-def _gains_for(stiffness: np.ndarray, inertia: np.ndarray, damping_ratio: float) -> ImpedanceGains:
-    return ImpedanceGains.critically_damped(stiffness, inertia, damping_ratio)
-
-
 def home_dynamics() -> TaskDynamics:
     task = ArmTaskSpace(arm_model())
     task.update(HOME, np.zeros(6))
@@ -109,7 +105,7 @@ def compliance_contact(case: ComplianceCase, duration: float = 2.0, recorder=Non
     T_desired = sim.tool_tip_pose()
     T_desired.translation = T_desired.translation + np.array((0.0, 0.0, face - case.depth - T_desired.translation[2]))
     stiffness = np.r_[np.full(3, case.robot_stiffness), np.full(3, 200.0)]
-    law = SpatialImpedance(_gains_for(stiffness, home_dynamics().inertia, 1.0), formulation=Formulation.GRAVITY_ONLY, limits=SAFETY_LIMITS)
+    law = SpatialImpedance(ImpedanceGains.critically_damped(stiffness, home_dynamics().inertia, 1.0), formulation=Formulation.GRAVITY_ONLY, limits=SAFETY_LIMITS)
     move = GeodesicMove(sim.tool_tip_pose(), T_desired, 0.5)
     loop = TorqueLoop(sim, lambda tool, dynamics: law.step(tool, move.reference(sim.time), dynamics))
     steps = int(round(duration / PERIOD))
@@ -385,7 +381,7 @@ def force_figures(times: np.ndarray, forces: np.ndarray, target: float, *, band:
         "settling_time": float(times[min(settled_at, len(times) - 1)] - times[contact]),
         "force_rms": float(np.sqrt(np.mean((forces[hold] - target) ** 2))),
         "steady_error": abs(float(np.mean(forces[last_second])) - target),
-        "contact_losses": float(np.count_nonzero((forces[contact:-1] > 0) & (forces[contact + 1 :] <= 0))),
+        "contact_losses": float(contact_losses(forces[contact:])),
     }
 
 
@@ -441,22 +437,22 @@ def wipe(duration: float | None = None, recorder=None, progress=None) -> dict[st
     for k in range(steps):
         loop.tick()
         t = sim.time
-        force = -sim.contact_force_world()[0]  # the board pushes the tip along +x
+        force = sim.contact_force_world()[0]  # normal force: the board pushes the tip along +x
         forces.append(force)
         reference = move.reference(t).T_world_desired
         deviation = sim.tool_tip_pose().translation - reference.translation
         if slide_start <= t <= slide_start + slide_time:
             tangent_errors.append(np.linalg.norm(deviation[1:]))  # y, z: in the board's plane
-            force_errors.append(abs(force) - WIPE_FORCE)
+            force_errors.append(force - WIPE_FORCE)
         if recorder is not None and k % 5 == 0:
-            recorder.log("arm_wipe/normal_force", t, abs(force))
+            recorder.log("arm_wipe/normal_force", t, force)
             recorder.log("arm_wipe/tangent_deviation", t, deviation[1:])
         if progress is not None and k % 200 == 0:
             progress.update(k, steps)
     slid = sim.tool_tip_pose().translation[1] - start.translation[1]
     forces = np.array(forces)
-    contact = np.flatnonzero(np.abs(forces) > 1.0)
-    losses = np.count_nonzero((np.abs(forces[contact[0] : -1]) > 0) & (np.abs(forces[contact[0] + 1 :]) == 0)) if len(contact) else math.nan
+    contact = np.flatnonzero(forces > 1.0)
+    losses = contact_losses(forces[contact[0] :]) if len(contact) else math.nan
     return {
         "tangent_rmse": float(np.sqrt(np.mean(np.square(tangent_errors)))),
         "force_rms_error": float(np.sqrt(np.mean(np.square(force_errors)))),

@@ -16,7 +16,7 @@ from platforms.hexarotor import Allocation, Allocator, HexarotorModel
 from platforms.hexarotor.flight_controller import FlightController, FlightSetpoint
 from platforms.hexarotor.rotor_dynamics import RotorLagCompensation
 from sims.hexarotor import HexSim, VehicleState, build_hexarotor_model, wall
-from sims.identification import identify_least_squares, relative_error
+from sims.identification import contact_losses, identify_least_squares, relative_error
 from sims.report import Metric, ScenarioReport
 from sims.scenarios import RunOptions, register
 
@@ -292,12 +292,11 @@ def _wall_figures(times, forces, tip_y, setpoint, t_slide, t_retreat, slide_time
     in_contact_phase = (times >= t0) & (times < t_retreat)
     after_ramp = (times >= t0 + setpoint.ramp + 1.0) & (times < t_retreat)
     steady = (times >= t_slide - 5.0) & (times < t_slide)
-    touching = forces[in_contact_phase] > 0
     sliding = (times >= t_slide) & (times <= t_slide + slide_time)
     return {
         "force_steady_error": abs(float(np.mean(forces[steady])) - WALL_FORCE),
         "force_rms_error": float(np.sqrt(np.mean((forces[after_ramp] - WALL_FORCE) ** 2))),
-        "contact_losses": float(np.count_nonzero(touching[:-1] & ~touching[1:])),
+        "contact_losses": float(contact_losses(forces[in_contact_phase])),
         "impact_peak_ratio": float(np.max(forces[(times >= t0) & (times < t0 + 1.0)])) / WALL_FORCE,
         "slide_distance": float(np.max(tip_y[sliding]) - np.min(tip_y[sliding])) if np.any(sliding) else 0.0,
     }
