@@ -1,6 +1,6 @@
 """Repeat `interact bench` several times and summarise: the machine is shared and noisy.
 
-    python benchmarks/repeat.py --runs 5 [-n 20000]
+    python benchmarks/repeat.py --runs 5 [-n 20000] [NAME ...]
 
 Prints, per benchmark, the median over runs of the per-run median and of the per-run p99 (µs),
 and the spread of the per-run medians, as JSON when ``--json`` is given.
@@ -21,8 +21,9 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=5)
     parser.add_argument("-n", "--calls", type=int, default=20000)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("names", nargs="*", help="benchmarks to run (all by default)")
     args = parser.parse_args()
-    runs = [run_benchmarks(args.calls) for _ in range(args.runs)]
+    runs = [run_benchmarks(args.calls, args.names or None) for _ in range(args.runs)]
     summary = {}
     for name in runs[0]:
         medians = np.array([run[name].median_us for run in runs])

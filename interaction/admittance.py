@@ -34,6 +34,7 @@ from interaction.pose_error import CoordinateSpring, PoseErrorKind, make_spring
 from interaction.types import Diagnostics, Fault, Limited, PointReference, PointState, PoseReference, ToolState
 from interaction.validation import all_finite
 
+
 class ExactMassSpringDamper:
     """x_{k+1} = Φ x_k + Γ u_k: the exact ZOH discretisation of 𝔐 z̈ + 𝔅 ż + 𝔎 z = u."""
 

@@ -85,20 +85,20 @@ def impedance_wrench(
         wrench_ext: measured W_ext.
         accel_measured: measured V̇ (JOINT_DYNAMICS only).
     """
-    behaviour = restoring_wrench - gains.damping @ error_rate
+    behaviour = restoring_wrench - gains.damping.dot(error_rate)
     if formulation is Formulation.TASK_DYNAMICS:
-        accel = accel_feedforward + gains.inertia_inv @ (wrench_ext + behaviour)
-        return dynamics.inertia @ accel + dynamics.bias_wrench + dynamics.gravity_wrench - wrench_ext
+        accel = accel_feedforward + gains.inertia_inv.dot(wrench_ext + behaviour)
+        return dynamics.inertia.dot(accel) + dynamics.bias_wrench + dynamics.gravity_wrench - wrench_ext
     if formulation is Formulation.JOINT_DYNAMICS:
         return (
-            dynamics.inertia @ accel_measured
+            dynamics.inertia.dot(accel_measured)
             + dynamics.bias_wrench
             + dynamics.gravity_wrench
-            - gains.inertia @ (accel_measured - accel_feedforward)
+            - gains.inertia.dot(accel_measured - accel_feedforward)
             + behaviour
         )
     if formulation is Formulation.NO_ACCELERATION:
-        return dynamics.inertia @ accel_feedforward + dynamics.bias_wrench + dynamics.gravity_wrench + behaviour
+        return dynamics.inertia.dot(accel_feedforward) + dynamics.bias_wrench + dynamics.gravity_wrench + behaviour
     return dynamics.gravity_wrench + behaviour
 
 
@@ -155,7 +155,7 @@ class PointImpedance(_Impedance):
             self.formulation,
             self.gains,
             dynamics,
-            restoring_wrench=-(self.gains.stiffness @ error),
+            restoring_wrench=-self.gains.stiffness.dot(error),
             error_rate=state.velocity_world - reference.velocity_world,
             accel_feedforward=reference.accel_world,
             wrench_ext=state.force_ext_world,

@@ -78,6 +78,7 @@ class GeodesicError:
 
     def __init__(self, stiffness: object) -> None:
         self.stiffness = _stiffness(stiffness)
+        self._negative_stiffness = -self.stiffness
 
     def coordinates(self, H_desired_tool: pin.SE3) -> np.ndarray:
         return pin.log6(H_desired_tool).vector
@@ -90,7 +91,7 @@ class GeodesicError:
 
     def restoring_wrench(self, H_desired_tool: pin.SE3) -> np.ndarray:
         error = pin.log6(H_desired_tool).vector
-        return -(pin.Jlog6(H_desired_tool).T @ (self.stiffness @ error))
+        return pin.Jlog6(H_desired_tool).T.dot(self._negative_stiffness.dot(error))
 
     def energy(self, H_desired_tool: pin.SE3) -> float:
         error = pin.log6(H_desired_tool).vector

@@ -8,12 +8,12 @@ The caller (platform or link) decides when a run of faults becomes a failsafe.
 
 from __future__ import annotations
 
+import math
 from typing import Generic, Protocol, TypeVar
 
 import numpy as np
 
 from interaction.types import Diagnostics, Fault, Limited, TorqueCommand, WrenchCommand
-from interaction.validation import all_finite
 
 Command = TypeVar("Command", WrenchCommand, TorqueCommand)
 
@@ -41,7 +41,7 @@ class SafeOutput(Generic[Command]):
 
     def finish(self, value: np.ndarray, rate: np.ndarray) -> Command:
         """Limit a freshly computed output (``rate``: the twist or joint velocity it acts on)."""
-        if not all_finite(value):
+        if not math.isfinite(value.dot(value)):  # NaN, Inf, or so large that it overflows
             return self.hold(Fault.NONFINITE_RESULT)
         value, limited = self.limits.apply(value, rate)
         value.setflags(write=False)

@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from interaction.spatial import cross3
 from platforms.arm.model import ARM_MJCF, ArmModel, ArmState
 from sims.ft_sensor import ForceTorqueSensor
 from sims.mujoco_tools import contact_force_on_geom, force_torque_slice, physics_substeps
@@ -81,7 +82,7 @@ class ArmSim:
         force = np.asarray(self.hand(self.time), dtype=float)
         lever = self.data.site_xpos[self._site_tip] - self.data.xipos[self._tool_body]
         self.data.xfrc_applied[self._tool_body, :3] = force
-        self.data.xfrc_applied[self._tool_body, 3:] = np.cross(lever, force)
+        self.data.xfrc_applied[self._tool_body, 3:] = cross3(lever, force)
 
     def step_torque(self, torque: np.ndarray, period: float) -> None:
         """Hold joint torques for ``period`` seconds (clipped by the motors' ctrlrange)."""

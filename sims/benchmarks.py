@@ -118,7 +118,7 @@ def bench_arm_closed_loop(n: int) -> BenchResult:
 def bench_hex_step(n: int) -> BenchResult:
     """One hexarotor controller tick: tool state, rigid-body task dynamics, 6-D impedance, wrench to
     the body, allocation (exact inverse; the QP when infeasible), rotor-lag inversion."""
-    from sims.scenarios.hexarotor import FlightLoop, new_sim, tool_state, vehicle, body_wrench, HEX_IMPEDANCE_GAINS
+    from sims.scenarios.hexarotor import HEX_IMPEDANCE_GAINS, FlightLoop, body_wrench, new_sim, tool_state, vehicle
 
     sim = new_sim()
     loop = FlightLoop(sim)
@@ -148,8 +148,8 @@ def bench_hex_qp(n: int) -> BenchResult:
 def bench_hex_closed_loop(n: int) -> BenchResult:
     """One 2 ms control period of the hovering vehicle on the flight controller: state, wrench,
     allocation, two 1 ms MuJoCo steps. Real-time factor = 2000 µs / median."""
-    from sims.scenarios.hexarotor import HOVER, FlightLoop, new_sim
     from platforms.hexarotor.flight_controller import FlightSetpoint
+    from sims.scenarios.hexarotor import HOVER, FlightLoop, new_sim
 
     loop = FlightLoop(new_sim())
     setpoint = FlightSetpoint(HOVER.copy(), np.eye(3))

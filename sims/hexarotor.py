@@ -14,6 +14,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from interaction.spatial import cross3
 from platforms.hexarotor.model import HEXAROTOR_MJCF
 from sims.ft_sensor import ForceTorqueSensor
 from sims.mujoco_tools import contact_force_on_geom, force_torque_slice, physics_substeps
@@ -82,7 +83,8 @@ class HexSim:
     def reset(self, T_world_body: pin.SE3, thrusts: np.ndarray | None = None) -> None:
         mujoco.mj_resetData(self.model, self.data)
         quat = pin.Quaternion(T_world_body.rotation)
-        self.data.qpos[:7] = np.r_[T_world_body.translation, quat.w, quat.x, quat.y, quat.z]
+        self.data.qpos[:3] = T_world_body.translation
+        self.data.qpos[3:7] = (quat.w, quat.x, quat.y, quat.z)
         if thrusts is not None:
             self.data.act[:6] = thrusts
             self.data.ctrl[:6] = thrusts
@@ -109,7 +111,7 @@ class HexSim:
             if self.hand is not None:
                 push = np.asarray(self.hand(self.time), dtype=float)
                 self.data.xfrc_applied[self._probe, :3] = push
-                self.data.xfrc_applied[self._probe, 3:] = np.cross(self.data.site_xpos[self._tip_site] - self.data.xipos[self._probe], push)
+                self.data.xfrc_applied[self._probe, 3:] = cross3(self.data.site_xpos[self._tip_site] - self.data.xipos[self._probe], push)
             self._sensor_twist = self._twist_body()
             mujoco.mj_step(self.model, self.data)
 
@@ -121,7 +123,7 @@ class HexSim:
     def _twist_body(self) -> np.ndarray:
         """Body twist (v, ω) from MuJoCo's free joint (linear velocity in world, angular in body)."""
         R = self.data.xmat[self._body].reshape(3, 3)
-        return np.r_[R.T @ self.data.qvel[:3], self.data.qvel[3:6]]
+        return np.concatenate((R.T.dot(self.data.qvel[:3]), self.data.qvel[3:6]))
 
     def state(self) -> VehicleState:
         """Pose, body twist and the F/T wrench at the probe tip (probe gravity/inertia compensated).
@@ -131,12 +133,12 @@ class HexSim:
         latency); the pose and twist returned are the current ones.
         """
         T = self.T_world_body
-        twist_body = np.r_[T.rotation.T @ self.data.qvel[:3], self.data.qvel[3:6]]
+        twist_body = np.concatenate((T.rotation.T.dot(self.data.qvel[:3]), self.data.qvel[3:6]))
         R_sensed = self.data.xmat[self._body].reshape(3, 3)
         twist_sensed = self._sensor_twist
         # MuJoCo free joint: linear acceleration in world, angular in body; the body's spatial
         # acceleration (LOCAL) is (Rᵀ p̈ − ω × Rᵀ ṗ, ω̇).
-        accel_body = np.r_[R_sensed.T @ self.data.qacc[:3] - np.cross(twist_sensed[3:], twist_sensed[:3]), self.data.qacc[3:6]]
+        accel_body = np.concatenate((R_sensed.T.dot(self.data.qacc[:3]) - cross3(twist_sensed[3:], twist_sensed[:3]), self.data.qacc[3:6]))
         twist_ft = self._T_body_ft.actInv(pin.Motion(twist_sensed))
         accel_ft = self._T_body_ft.actInv(pin.Motion(accel_body))
         wrench = PROBE_SENSOR.wrench_at_tip(self.data.sensordata[self._ft_slice], twist_ft, accel_ft, R_sensed, self.model.opt.gravity)

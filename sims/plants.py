@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from interaction.errors import ConfigurationError
+from interaction.spatial import cross3
 from interaction.types import PointState, ToolState
 from platforms.rigid_body import RigidBody
 
@@ -161,8 +162,8 @@ class RigidBodyPlant:
         wrench = wrench_act_body + self._wrench_body(self.environment(T_world_tool, self._Ad_tool_body @ twist_body))
         v, w = twist_body[:3], twist_body[3:]
         I = self.body.inertia_com
-        accel_linear = wrench[:3] / self.body.mass + R.T @ self.body.gravity_world - np.cross(w, v)
-        accel_angular = self._inertia_com_inv @ (wrench[3:] - np.cross(w, I @ w))
+        accel_linear = wrench[:3] / self.body.mass + R.T @ self.body.gravity_world - cross3(w, v)
+        accel_angular = self._inertia_com_inv @ (wrench[3:] - cross3(w, I @ w))
         quat_rate = 0.5 * _quat_multiply(quaternion, np.array((0.0, *w)))
         return R @ v, quat_rate, np.concatenate((accel_linear, accel_angular))
 

@@ -7,9 +7,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from interaction import WrenchCommand
 from platforms.arm import ArmModel, ArmTaskSpace, TaskFrame, TorqueMap
 from platforms.arm.model import ARM_MJCF, HOME
-from interaction import WrenchCommand
 
 
 @pytest.fixture(scope="module")

@@ -24,7 +24,6 @@ import scipy.linalg.lapack as lapack
 
 from interaction.errors import ConfigurationError, ShapeError
 from interaction.types import TaskDynamics, ToolState
-from interaction.validation import all_finite
 from platforms.arm.model import ArmModel
 
 
@@ -55,7 +54,9 @@ class ArmTaskSpace:
         self.task_frame = TaskFrame(task_frame)
         self.condition_limit = float(condition_limit)
         self._data = model.pinocchio.createData()
-        self._zero = np.zeros(model.nv)
+        pin.computeAllTerms(model.pinocchio, self._data, pin.neutral(model.pinocchio), np.zeros(model.nv))
+        self._weight = -self._data.mass[0] * model.pinocchio.gravity.linear  # J_com is normalised by data.mass[0]
+        self._condition_limit_sq = self.condition_limit**2
         self.dimension = 6 if self.task_frame is TaskFrame.TOOL else 3
         self._identity = np.eye(self.dimension)
         self.regularized_modes = 0
@@ -72,11 +73,13 @@ class ArmTaskSpace:
         model, data, fid = self.model.pinocchio, self._data, self.model.tool_frame_id
         if position.shape != (model.nq,) or velocity.shape != (model.nv,):
             raise ShapeError(f"q and q̇ must have shape ({model.nq},), got {position.shape}, {velocity.shape}")
-        if not all_finite(position, velocity):
+        if not math.isfinite(position.dot(position) + velocity.dot(velocity)):
             self.invalid_updates += 1
             return False
-        pin.computeAllTerms(model, data, position, velocity)  # M (upper triangle), nle, joint Jacobians
-        pin.forwardKinematics(model, data, position, velocity, self._zero)  # data.a: the J̇q̇ accelerations
+        # One Pinocchio pass fills M (upper triangle), nle = c + g, the joint Jacobians, the bias
+        # accelerations data.a (q̈ = 0, so the frame acceleration is J̇ q̇) and the centre of mass
+        # Jacobian J_com, from which g(q) = −m J_comᵀ g_world (no second RNEA pass).
+        pin.computeAllTerms(model, data, position, velocity)
         pin.updateFramePlacement(model, data, fid)
         self.T_world_tool = data.oMf[fid].copy()
         self.twist_tool = pin.getFrameVelocity(model, data, fid, pin.LOCAL).vector
@@ -88,7 +91,7 @@ class ArmTaskSpace:
             accel_bias = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
         self.jacobian = jacobian
         self.accel_bias = accel_bias
-        gravity = pin.computeGeneralizedGravity(model, data, position).copy()  # overwrites data.a: after the frame terms
+        gravity = data.Jcom.T.dot(self._weight)
         self.gravity_torque = gravity
         self.bias_torque = data.nle - gravity + self.model.joint_damping * velocity
         cholesky, info = lapack.dpotrf(data.M, lower=0)  # reads the upper triangle crba filled
@@ -96,19 +99,20 @@ class ArmTaskSpace:
             raise ConfigurationError(f"the mass matrix is not positive definite at q = {position.tolist()}")
         minv_jt, _ = lapack.dpotrs(cholesky, jacobian.T, lower=0)  # M⁻¹ Jᵀ
         self.minv_jt = minv_jt
-        inertia = self._regularized_inverse(jacobian @ minv_jt)
+        inertia = self._regularized_inverse(jacobian.dot(minv_jt))
         self.inertia = inertia
         jm = minv_jt.T  # J M⁻¹ (M symmetric)
-        self.dynamics = TaskDynamics.trusted(inertia, inertia @ (jm @ self.bias_torque - accel_bias), inertia @ (jm @ gravity))
+        self.dynamics = TaskDynamics.trusted(inertia, inertia.dot(jm.dot(self.bias_torque) - accel_bias), inertia.dot(jm.dot(gravity)))
         return True
 
     def _regularized_inverse(self, inertia_inv: np.ndarray) -> np.ndarray:
-        # Fast path: for SPD A, cond(A) ≤ tr(A) tr(A⁻¹), so when that bound is below κ_max the exact
+        # Fast path: cond(A) ≤ ‖A‖_F ‖A⁻¹‖_F, so when that bound is below κ_max the exact
         # inverse (through Cholesky) is what the rule gives; otherwise decide on the eigenvalues.
         cholesky, info = lapack.dpotrf(inertia_inv, lower=0)
         if info == 0:
             inverse, _ = lapack.dpotrs(cholesky, self._identity, lower=0)
-            if inertia_inv.trace() * inverse.trace() < self.condition_limit:
+            a, b = inertia_inv.ravel(), inverse.ravel()
+            if a.dot(a) * b.dot(b) < self._condition_limit_sq:
                 self.regularized_modes = 0
                 return inverse
         eigenvalues, vectors, info = lapack.dsyevd(inertia_inv)  # ascending

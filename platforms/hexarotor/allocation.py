@@ -19,6 +19,7 @@ import daqp
 import numpy as np
 
 from interaction.errors import ConfigurationError
+from interaction.spatial import cross3
 from interaction.validation import all_finite
 from platforms.hexarotor.model import HexarotorModel
 
@@ -94,7 +95,7 @@ class Allocator:
         if lost.shape[1] > 1:
             raise ConfigurationError(f"{lost.shape[1]} wrench directions lost: no hover attitude to choose")
         d = lost[:, 0]
-        normal = d[:3] + np.cross(d[3:], self.model.body.com_body)
+        normal = d[:3] + cross3(d[3:], self.model.body.com_body)
         normal /= np.linalg.norm(normal)
         direction = up - (up @ normal) * normal
         return direction / np.linalg.norm(direction)

@@ -59,7 +59,7 @@ class FlightSetpoint:
         R = T_world_body.rotation
         v_body, w_body = twist_body.linear, twist_body.angular
         # World-frame translational acceleration of the body origin: R (v̇ + ω × v).
-        return cls(T_world_body.translation.copy(), R.copy(), R @ v_body, R @ (accel_body.linear + np.cross(w_body, v_body)), w_body.copy(), accel_body.angular.copy())
+        return cls(T_world_body.translation.copy(), R.copy(), R @ v_body, R @ (accel_body.linear + cross3(w_body, v_body)), w_body.copy(), accel_body.angular.copy())
 
 
 @dataclass(frozen=True)
@@ -128,7 +128,7 @@ class FlightController:
         position_error = setpoint.position - T_world_body.translation
         velocity_world = R @ twist_body[:3]
         if not saturated:
-            self._integral = np.clip(self._integral + position_error * self.period, -g.integral_limit, g.integral_limit)
+            self._integral = np.minimum(np.maximum(self._integral + position_error * self.period, -g.integral_limit), g.integral_limit)
         accel = setpoint.accel + g.velocity * (setpoint.velocity - velocity_world) + g.position * position_error + g.integral * self._integral
         force_world = self._mass * (accel - self._gravity)
         attitude = setpoint.attitude if self.thrust_axis is None else self._thrust_axis_attitude(force_world, setpoint.attitude)

@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from interaction.errors import ConfigurationError
+from interaction.spatial import cross3
 from platforms.rigid_body import RigidBody
 
 HEXAROTOR_MJCF = Path(__file__).resolve().parents[2] / "sims" / "models" / "hexarotor.xml"
@@ -47,7 +48,7 @@ class HexarotorModel:
     allocation: np.ndarray = field(init=False)
 
     def __post_init__(self) -> None:
-        columns = [np.r_[n, np.cross(p, n) + c * n] for p, n, c in zip(self.rotor_positions, self.rotor_axes, self.reaction_coefficients)]
+        columns = [np.concatenate((n, cross3(p, n) + c * n)) for p, n, c in zip(self.rotor_positions, self.rotor_axes, self.reaction_coefficients)]
         allocation = np.column_stack(columns)
         allocation.setflags(write=False)
         object.__setattr__(self, "allocation", allocation)

@@ -30,4 +30,4 @@ class RotorLagCompensation:
 
     def command(self, thrust_desired: np.ndarray, thrust_measured: np.ndarray) -> np.ndarray:
         """f_cmd for this period from the desired and the measured thrusts [N]."""
-        return np.clip(thrust_measured + self.gain * (thrust_desired - thrust_measured), 0.0, self.thrust_max)
+        return np.minimum(np.maximum(thrust_measured + self.gain * (thrust_desired - thrust_measured), 0.0), self.thrust_max)

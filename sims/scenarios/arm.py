@@ -34,10 +34,10 @@ from platforms.arm import ArmModel, ArmTaskSpace, TorqueMap
 from platforms.arm.inverse_kinematics import ResolvedRate, solve_pose
 from platforms.arm.model import HOME
 from sims.arm import ArmSim, build_arm_model
-from sims.surfaces import board, table
 from sims.identification import contact_losses, identify_least_squares, relative_error
 from sims.report import Metric, ScenarioReport, Table
 from sims.scenarios import RunOptions, register
+from sims.surfaces import board, table
 
 PERIOD = 1e-3  # control period [s] (1 kHz); physics runs at 2 kHz
 SAFETY_LIMITS = WrenchLimits(force=150.0, torque=20.0)  # [N, N·m] on every law's output

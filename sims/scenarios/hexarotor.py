@@ -9,7 +9,18 @@ from typing import Callable
 import numpy as np
 import pinocchio as pin
 
-from interaction import ForceGains, Formulation, HybridMotionForce, ImpedanceGains, MotionGains, PoseReference, SpatialAdmittance, SpatialImpedance, ToolState, WrenchCommand
+from interaction import (
+    ForceGains,
+    Formulation,
+    HybridMotionForce,
+    ImpedanceGains,
+    MotionGains,
+    PoseReference,
+    SpatialAdmittance,
+    SpatialImpedance,
+    ToolState,
+    WrenchCommand,
+)
 from interaction.trajectory import ContactSeekingForce, GeodesicMove, min_jerk
 from interaction.types import TaskDynamics
 from platforms.hexarotor import Allocation, Allocator, HexarotorModel
