@@ -44,7 +44,7 @@ class ComputedTorque:
         n = self.gains.dimension
         if state.position.shape != (n,) or reference.position.shape != (n,) or model.mass_matrix.shape != (n, n):
             raise ShapeError(f"ComputedTorque is {n}-D: got q {state.position.shape}, q_d {reference.position.shape}, M {model.mass_matrix.shape}")
-        if not all_finite(state.position, state.velocity, model.bias_torque, model.gravity_torque):
+        if not all_finite(state.position, state.velocity):
             return self._output.hold(Fault.INVALID_MEASUREMENT)
         error = reference.position - state.position
         gains = self.gains

@@ -105,7 +105,7 @@ class ForceControl:
         n = self.gains.dimension
         if wrench_desired.shape != (n,) or twist.shape != (n,):
             raise ShapeError(f"ForceControl is {n}-D: got wrench_desired {wrench_desired.shape}, twist {twist.shape}")
-        if not all_finite(twist, wrench_ext, wrench_desired, dynamics.gravity_wrench):
+        if not all_finite(twist, wrench_ext, wrench_desired):
             return self._output.hold(Fault.INVALID_MEASUREMENT)
         wrench_error = wrench_desired + wrench_ext  # F_d − F_tip with F_tip = −W_ext
         wrench = dynamics.gravity_wrench + self.selection @ self._pi.term(wrench_desired, wrench_error) - self.gains.damping @ twist

@@ -22,7 +22,9 @@ renders the desired impedance 𝔐 q̈ + 𝔅 q̇ + 𝔎 q = W_ext (seed 000). F
     environment spring the contact wrench is (I + K_env 𝔎⁻¹)⁻¹ K_env dx_rd (seed 001).
 
 All laws end in :class:`~interaction.safe_output.SafeOutput`: limits, and on a non-finite
-measurement or result the safe action of holding the last valid command (counted).
+measurement or result the safe action of holding the last valid command (counted). The
+measured state is checked on entry (``INVALID_MEASUREMENT``); the platform's dynamics are
+checked through the result they enter (``NONFINITE_RESULT``).
 """
 
 from __future__ import annotations
@@ -145,10 +147,10 @@ class PointImpedance(_Impedance):
         """One tick: measured state, desired trajectory and plant dynamics in, force out."""
         self._check_dynamics(dynamics)
         accel_measured = self._accel_measured(state.accel_world)
-        vectors = [state.position_world, state.velocity_world, state.force_ext_world, dynamics.bias_wrench, dynamics.gravity_wrench]
+        measured = (state.position_world, state.velocity_world, state.force_ext_world)
         if accel_measured is not None:
-            vectors.append(accel_measured)
-        if not all_finite(*vectors):
+            measured += (accel_measured,)
+        if not all_finite(*measured):
             return self._output.hold(Fault.INVALID_MEASUREMENT)
         error = state.position_world - reference.position_world
         force = impedance_wrench(
@@ -192,10 +194,10 @@ class SpatialImpedance(_Impedance):
         accel_measured = self._accel_measured(state.accel_tool)
         T = state.T_world_tool
         twist = state.twist_tool
-        vectors = [twist, state.wrench_ext_tool, T.homogeneous.ravel(), dynamics.bias_wrench, dynamics.gravity_wrench]
+        measured = (twist, state.wrench_ext_tool, T.homogeneous.ravel())
         if accel_measured is not None:
-            vectors.append(accel_measured)
-        if not all_finite(*vectors):
+            measured += (accel_measured,)
+        if not all_finite(*measured):
             return self._output.hold(Fault.INVALID_MEASUREMENT)
         H = reference.T_world_desired.actInv(T)
         if reference.is_static:

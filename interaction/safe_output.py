@@ -4,6 +4,10 @@ Safe action (the same for every law that ends here): when a measurement is not f
 law's own result is not, the last valid command is returned again (zero before the first one),
 with ``fault`` set on the command and the event counted in :attr:`SafeOutput.diagnostics`.
 The caller (platform or link) decides when a run of faults becomes a failsafe.
+
+Which check catches what: a law checks the *measured* state (and references) on entry and
+answers ``INVALID_MEASUREMENT``; the platform's model terms (Λ, μ, γ, M, …) are checked through
+the result they enter, so a broken model shows as ``NONFINITE_RESULT``.
 """
 
 from __future__ import annotations

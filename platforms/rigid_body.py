@@ -16,12 +16,11 @@ import numpy as np
 import pinocchio as pin
 
 from interaction.errors import ConfigurationError
-from interaction.types import TaskDynamics
+from interaction.types import TaskDynamics, ToolState
 from interaction.validation import as_matrix, as_vector, check_symmetric_definite
 
 GRAVITY_WORLD = np.array((0.0, 0.0, -9.81))
 """Gravitational acceleration in the z-up world frame [m/s²]."""
-_ZERO3 = np.zeros(3)
 
 
 @dataclass(frozen=True)
@@ -44,6 +43,9 @@ class RigidBody:
     inertia_tool: np.ndarray = field(init=False, repr=False, compare=False)
     com_tool: np.ndarray = field(init=False, repr=False, compare=False)
     _inertia_tool_pin: pin.Inertia = field(init=False, repr=False, compare=False)
+    _gravity_map: np.ndarray = field(init=False, repr=False, compare=False)
+    _Ad_tool_body: np.ndarray = field(init=False, repr=False, compare=False)
+    _Ad_tool_body_dual: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.mass) and self.mass > 0):
@@ -59,7 +61,22 @@ class RigidBody:
         tool_inertia.setflags(write=False)
         object.__setattr__(self, "inertia_tool", tool_inertia)
         object.__setattr__(self, "_inertia_tool_pin", tool_inertia_pin)
+        object.__setattr__(self, "_gravity_map", -tool_inertia[:, :3])
         object.__setattr__(self, "com_tool", as_vector("com_tool", self.T_body_tool.actInv(self.com_body.copy()), 3))
+        object.__setattr__(self, "_Ad_tool_body", self.T_body_tool.inverse().action)
+        object.__setattr__(self, "_Ad_tool_body_dual", self.T_body_tool.dualAction)
+
+    def tool_state(self, T_world_body: pin.SE3, twist_body: np.ndarray, wrench_ext_tool: np.ndarray, accel_body: np.ndarray | None = None) -> ToolState:
+        """The body's measured state seen at the tool frame: V_tool = Ad_{T_tool_body} V_body, the
+        same for the spatial acceleration (a body-fixed frame); the wrench is already at the tool."""
+        Ad = self._Ad_tool_body
+        accel = None if accel_body is None else Ad.dot(accel_body)
+        return ToolState(T_world_body * self.T_body_tool, Ad.dot(twist_body), wrench_ext_tool, accel)
+
+    def wrench_at_body(self, wrench_tool: np.ndarray) -> np.ndarray:
+        """A wrench about the tool origin (tool frame) as the same wrench about the body origin,
+        in the body frame: Ad_{T_tool_body}ᵀ W = Ad*_{T_body_tool} W."""
+        return self._Ad_tool_body_dual.dot(wrench_tool)
 
     def task_dynamics(self, T_world_tool: pin.SE3, twist_tool: np.ndarray) -> TaskDynamics:
         """Λ, μ, γ at the tool frame for the body at this pose and body twist (tool frame).
@@ -68,5 +85,5 @@ class RigidBody:
         """
         inertia = self._inertia_tool_pin
         twist = pin.Motion(twist_tool)
-        gravity_wrench = inertia * pin.Motion(T_world_tool.rotation.T @ self.gravity_world, _ZERO3)
-        return TaskDynamics.trusted(self.inertia_tool, twist.cross(inertia * twist).vector, -gravity_wrench.vector)
+        gravity_wrench = self._gravity_map.dot(T_world_tool.rotation.T.dot(self.gravity_world))  # −Λ[:, :3] Rᵀg
+        return TaskDynamics.trusted(self.inertia_tool, twist.cross(inertia * twist).vector, gravity_wrench)

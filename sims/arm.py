@@ -58,6 +58,7 @@ class ArmSim:
         self._tip_geom = model.geom("tool_tip_geom").id
         self._damping = model.dof_damping[: self.nv_arm].copy()
         self._ft_slice = force_torque_slice(model)
+        self._gravity = model.opt.gravity.copy()
         self._kinematics = ArmModel.load()  # for the F/T driver's inertial compensation
         self._kinematics_data = self._kinematics.pinocchio.createData()
         self.hand: Callable[[float], np.ndarray] | None = None
@@ -86,10 +87,12 @@ class ArmSim:
 
     def step_torque(self, torque: np.ndarray, period: float) -> None:
         """Hold joint torques for ``period`` seconds (clipped by the motors' ctrlrange)."""
-        for _ in range(physics_substeps(period, self.physics_period)):
-            self.data.ctrl[:] = torque
+        self.data.ctrl[:] = torque
+        substeps = physics_substeps(period, self.physics_period)
+        for substep in range(substeps):
             self._apply_hand()
-            self._remember_sensor_state()
+            if substep == substeps - 1:  # the state the F/T reading of this step belongs to
+                self._remember_sensor_state()
             mujoco.mj_step(self.model, self.data)
 
     def _remember_sensor_state(self) -> None:
@@ -135,7 +138,7 @@ class ArmSim:
             pin.getFrameVelocity(kin, kin_data, fid, pin.LOCAL),
             pin.getFrameAcceleration(kin, kin_data, fid, pin.LOCAL),
             self.data.site_xmat[self._site_ft].reshape(3, 3),
-            self.model.opt.gravity,
+            self._gravity,
         )
 
     def contact_force_world(self) -> np.ndarray:

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+_ZERO3 = np.zeros(3)
+
 
 @dataclass(frozen=True)
 class ForceTorqueSensor:
@@ -39,7 +41,7 @@ class ForceTorqueSensor:
             R_world_sensor: the sensor frame's orientation in the world.
             gravity_world: gravitational acceleration [m/s²].
         """
-        accel_gravity = pin.Motion(R_world_sensor.T @ gravity_world, np.zeros(3))
+        accel_gravity = pin.Motion(R_world_sensor.T.dot(gravity_world), _ZERO3)
         inertia = self.tool_inertia
         tool_wrench = inertia * (accel - accel_gravity) + twist.cross(inertia * twist)
         return self.T_sensor_tip.actInv(tool_wrench - pin.Force(sensordata)).vector

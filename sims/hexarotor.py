@@ -78,6 +78,7 @@ class HexSim:
         self.failed_rotors: set[int] = set()
         """Rotors that produce no thrust whatever they are commanded (a failure)."""
         self._floor = model.geom("floor").id
+        self._rotation = np.empty(9)
         self.reset(T_world_body)
 
     def reset(self, T_world_body: pin.SE3, thrusts: np.ndarray | None = None) -> None:
@@ -101,10 +102,10 @@ class HexSim:
         for rotor in self.failed_rotors:
             thrusts[rotor] = 0.0
             self.data.act[rotor] = 0.0
-        for _ in range(physics_substeps(period, self.physics_period)):
-            self.data.ctrl[:6] = thrusts
-            velocity_world = self.data.qvel[:3]
-            force = -self.drag * velocity_world
+        self.data.ctrl[:6] = thrusts
+        substeps = physics_substeps(period, self.physics_period)
+        for substep in range(substeps):
+            force = self.data.qvel[:3] * -self.drag
             if self.wind is not None:
                 force = force + np.asarray(self.wind(self.time))
             self.data.xfrc_applied[self._body, :3] = force
@@ -112,13 +113,14 @@ class HexSim:
                 push = np.asarray(self.hand(self.time), dtype=float)
                 self.data.xfrc_applied[self._probe, :3] = push
                 self.data.xfrc_applied[self._probe, 3:] = cross3(self.data.site_xpos[self._tip_site] - self.data.xipos[self._probe], push)
-            self._sensor_twist = self._twist_body()
+            if substep == substeps - 1:  # the state the F/T reading of this step belongs to
+                self._sensor_twist = self._twist_body()
             mujoco.mj_step(self.model, self.data)
 
     @property
     def T_world_body(self) -> pin.SE3:
-        w, x, y, z = self.data.qpos[3:7]
-        return pin.SE3(pin.Quaternion(w, x, y, z).toRotationMatrix(), self.data.qpos[:3].copy())
+        mujoco.mju_quat2Mat(self._rotation, self.data.qpos[3:7])  # MuJoCo's (w, x, y, z) order
+        return pin.SE3(self._rotation.reshape(3, 3), self.data.qpos[:3].copy())
 
     def _twist_body(self) -> np.ndarray:
         """Body twist (v, ω) from MuJoCo's free joint (linear velocity in world, angular in body)."""

@@ -95,6 +95,24 @@ def test_flight_controller_holds_on_a_nan_sample_and_recovers() -> None:
     assert np.all(np.isfinite(after)) and controller.invalid_measurements == 1
 
 
+@pytest.mark.parametrize("field", ["position", "velocity", "accel", "angular_velocity", "angular_accel"])
+def test_flight_controller_refuses_a_nan_setpoint_field(field: str) -> None:
+    """A NaN in any setpoint field (rates included) holds the last wrench: never a NaN wrench."""
+    import pinocchio as pin
+
+    from platforms.hexarotor.flight_controller import FlightController, FlightSetpoint
+
+    controller = FlightController(hex_scenarios.vehicle(), period=0.002)
+    good = FlightSetpoint(np.array((0.0, 0.0, 1.5)), np.eye(3))
+    pose = pin.SE3(np.eye(3), np.array((0.01, 0.0, 1.5)))
+    first = controller.wrench(pose, np.zeros(6), good)
+    vector = np.zeros(3) if field != "position" else good.position.copy()
+    vector[1] = np.nan
+    bad = FlightSetpoint(**{"position": good.position, "attitude": good.attitude, field: vector})
+    np.testing.assert_array_equal(controller.wrench(pose, np.zeros(6), bad), first)
+    assert controller.invalid_measurements == 1
+
+
 def test_probe_force_sensor_reads_zero_in_free_flight() -> None:
     """Aggressive free flight: the compensated F/T reading is zero (no phantom wrench) to 1 µN:
     what remains is the tip ball's own spin through its socket (2e-7 kg·m², damping 1e-6)."""

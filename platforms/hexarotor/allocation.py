@@ -13,6 +13,7 @@ convex when rotors fail. The result says which bounds are active.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import daqp
@@ -20,7 +21,6 @@ import numpy as np
 
 from interaction.errors import ConfigurationError
 from interaction.spatial import cross3
-from interaction.validation import all_finite
 from platforms.hexarotor.model import HexarotorModel
 
 DEFAULT_PRIORITY = np.array((10.0, 1.0, 10.0, 100.0, 100.0, 100.0))
@@ -104,11 +104,12 @@ class Allocator:
         """Thrusts for a body wrench (about the body origin, body frame)."""
         if wrench_body.shape != (6,):
             raise ConfigurationError(f"wrench_body must have shape (6,), got {wrench_body.shape}")
-        if not all_finite(wrench_body):
+        if not math.isfinite(wrench_body.dot(wrench_body)):
             raise ConfigurationError(f"wrench_body must be finite, got {wrench_body.tolist()}")
         if self._A_inv is not None:
-            thrusts = self._A_inv @ wrench_body
-            if thrusts.min() >= 0.0 and (self._upper - thrusts).min() >= 0.0:
+            thrusts = self._A_inv.dot(wrench_body)
+            # Feasible when clipping to the bounds changes nothing (exact: a clip keeps an entry bit for bit).
+            if np.minimum(np.maximum(thrusts, self._lower), self._upper).tobytes() == thrusts.tobytes():
                 return Allocation(thrusts, wrench_body.copy(), False, (), ())
         thrusts, _, exitflag, _ = daqp.solve(self._H, -(self._AtS2 @ wrench_body), self._no_constraints, self._upper, self._lower)
         if exitflag < 1:

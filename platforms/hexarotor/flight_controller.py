@@ -120,28 +120,29 @@ class FlightController:
                 when given it is cancelled (feed-forward), so an outer admittance loop alone
                 decides how the vehicle yields to it.
         """
-        if not all_finite(T_world_body.homogeneous.ravel(), twist_body, setpoint.position, setpoint.attitude.ravel(), setpoint.velocity, setpoint.accel):
+        sp = setpoint
+        if not all_finite(T_world_body.homogeneous.ravel(), twist_body, sp.position, sp.attitude.ravel(), sp.velocity, sp.accel, sp.angular_velocity, sp.angular_accel):
             self.invalid_measurements += 1
             return self._last.copy()  # safe action: hold the last valid wrench (hover before the first)
         g = self.gains
         R = T_world_body.rotation
         position_error = setpoint.position - T_world_body.translation
-        velocity_world = R @ twist_body[:3]
+        velocity_world = R.dot(twist_body[:3])
         if not saturated:
             self._integral = np.minimum(np.maximum(self._integral + position_error * self.period, -g.integral_limit), g.integral_limit)
         accel = setpoint.accel + g.velocity * (setpoint.velocity - velocity_world) + g.position * position_error + g.integral * self._integral
         force_world = self._mass * (accel - self._gravity)
         attitude = setpoint.attitude if self.thrust_axis is None else self._thrust_axis_attitude(force_world, setpoint.attitude)
-        force_body = R.T @ force_world
+        force_body = R.T.dot(force_world)
         if self.thrust_axis is not None:
-            force_body = (force_body @ self.thrust_axis) * self.thrust_axis
+            force_body = force_body.dot(self.thrust_axis) * self.thrust_axis
         omega = twist_body[3:]
-        R_rel = R.T @ attitude
+        R_rel = R.T.dot(attitude)
         attitude_error = vee_antisymmetric(R_rel.T)  # ½ vee(R_dᵀR − RᵀR_d), R_rel = RᵀR_d
-        omega_desired = R_rel @ setpoint.angular_velocity
+        omega_desired = R_rel.dot(setpoint.angular_velocity)
         rate_error = omega - omega_desired
         J = self._inertia
-        torque = J @ (-g.attitude * attitude_error - g.rate * rate_error + R_rel @ setpoint.angular_accel - cross3(omega, omega_desired)) + cross3(omega, J @ omega)
+        torque = J.dot(-g.attitude * attitude_error - g.rate * rate_error + R_rel.dot(setpoint.angular_accel) - cross3(omega, omega_desired)) + cross3(omega, J.dot(omega))
         wrench = np.concatenate((force_body, torque + cross3(self._com, force_body)))
         if measured_wrench_body is not None and all_finite(measured_wrench_body):
             wrench = wrench - measured_wrench_body

@@ -52,14 +52,12 @@ def new_sim(surface=None, T_world_body: pin.SE3 | None = None) -> HexSim:
 
 def tool_state(state: VehicleState) -> ToolState:
     """The probe tip's measured state for the core's laws (tool frame quantities)."""
-    T_body_tool = vehicle().body.T_body_tool
-    Ad_tool_body = T_body_tool.inverse().action
-    return ToolState(state.T_world_body * T_body_tool, Ad_tool_body @ state.twist_body, state.wrench_ext_tool, Ad_tool_body @ state.accel_body)
+    return vehicle().body.tool_state(state.T_world_body, state.twist_body, state.wrench_ext_tool, state.accel_body)
 
 
 def body_wrench(wrench_tool: np.ndarray) -> np.ndarray:
     """A wrench at the probe tip (tip frame) as the body wrench about the body origin."""
-    return vehicle().body.T_body_tool.act(pin.Force(wrench_tool)).vector
+    return vehicle().body.wrench_at_body(wrench_tool)
 
 
 class FlightLoop:
