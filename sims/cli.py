@@ -67,6 +67,35 @@ def demo() -> None:
     sys.exit(1 if failed else 0)
 
 
+@main.command("vehicle")
+@click.option("--mavlink", "address", default="udpin:127.0.0.1:14540", show_default=True, help="pymavlink connection string to serve on (loopback by default).")
+@click.option("--lockstep", is_flag=True, help="Step the simulation once per received setpoint (deterministic, faster than real time).")
+@click.option("--scene", type=click.Choice(["open", "wall"]), default="open", show_default=True, help="Open air, or a wall at x = 2 m facing the vehicle.")
+@click.option("--signing-key", default=None, help="MAVLink 2 signing key as 64 hex digits: unsigned commands are then refused.")
+@click.option("--max-wall-time", type=click.FloatRange(min=0.0, min_open=True), default=None, help="Stop after this many seconds of wall time.")
+@click.option("--max-sim-time", type=click.FloatRange(min=0.0, min_open=True), default=None, help="Stop after this many simulated seconds.")
+def vehicle_command(address: str, lockstep: bool, scene: str, signing_key: str | None, max_wall_time: float | None, max_sim_time: float | None) -> None:
+    """Serve the MuJoCo hexarotor as a PX4-like vehicle over MAVLink (see sims.mavlink_vehicle)."""
+    import math
+
+    from sims.mavlink_vehicle import StandInVehicle
+
+    try:
+        key = None if signing_key is None else bytes.fromhex(signing_key)
+    except ValueError:
+        raise click.UsageError("--signing-key must be hex digits") from None
+    if key is not None and len(key) != 32:
+        raise click.UsageError(f"--signing-key must be 32 bytes (64 hex digits), got {len(key)} bytes")
+    vehicle = StandInVehicle(address, lockstep=lockstep, scene=scene, signing_key=key)
+    click.echo(f"vehicle: MAV_TYPE_HEXAROTOR (PX4-like) on {address}, {'lockstep' if lockstep else 'real time'}, scene {scene}", err=True)
+    try:
+        vehicle.run(max_sim_time=max_sim_time or math.inf, max_wall_time=max_wall_time or math.inf)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        vehicle.close()
+
+
 @main.command("bench")
 @click.option("--json", "as_json", is_flag=True, help='Print one object {"benchmarks": {NAME: {"median_us", "p99_us", "n"}}}.')
 @click.option("-n", "--calls", type=click.IntRange(min=100), default=20000, show_default=True, help="Timed calls per benchmark.")

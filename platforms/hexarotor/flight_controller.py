@@ -136,18 +136,23 @@ class FlightController:
         force_body = R.T.dot(force_world)
         if self.thrust_axis is not None:
             force_body = force_body.dot(self.thrust_axis) * self.thrust_axis
-        omega = twist_body[3:]
-        R_rel = R.T.dot(attitude)
-        attitude_error = vee_antisymmetric(R_rel.T)  # ½ vee(R_dᵀR − RᵀR_d), R_rel = RᵀR_d
-        omega_desired = R_rel.dot(setpoint.angular_velocity)
-        rate_error = omega - omega_desired
-        J = self._inertia
-        torque = J.dot(-g.attitude * attitude_error - g.rate * rate_error + R_rel.dot(setpoint.angular_accel) - cross3(omega, omega_desired)) + cross3(omega, J.dot(omega))
+        torque = self.attitude_torque(R, twist_body[3:], attitude, setpoint.angular_velocity, setpoint.angular_accel)
         wrench = np.concatenate((force_body, torque + cross3(self._com, force_body)))
         if measured_wrench_body is not None and all_finite(measured_wrench_body):
             wrench = wrench - measured_wrench_body
         self._last = wrench
         return wrench
+
+    def attitude_torque(self, R: np.ndarray, omega: np.ndarray, attitude: np.ndarray, angular_velocity: np.ndarray, angular_accel: np.ndarray) -> np.ndarray:
+        """Lee's SO(3) law (module docstring): the torque about the centre of mass, body frame,
+        for the attitude R (world ← body) and body rate ω to track R_d, ω_d, ω̇_d."""
+        g = self.gains
+        R_rel = R.T.dot(attitude)
+        attitude_error = vee_antisymmetric(R_rel.T)  # ½ vee(R_dᵀR − RᵀR_d), R_rel = RᵀR_d
+        omega_desired = R_rel.dot(angular_velocity)
+        rate_error = omega - omega_desired
+        J = self._inertia
+        return J.dot(-g.attitude * attitude_error - g.rate * rate_error + R_rel.dot(angular_accel) - cross3(omega, omega_desired)) + cross3(omega, J.dot(omega))
 
     def _thrust_axis_attitude(self, force_world: np.ndarray, heading: np.ndarray) -> np.ndarray:
         """R with R u along force_world and the heading of ``heading``'s x axis (Lee et al.)."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import Callable
+from typing import Callable, Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -236,16 +236,80 @@ def probe_axis_constraint() -> np.ndarray:
     return np.array(((0.0, 0.0, 1.0, 0.0, 0.0, 0.0),))
 
 
+class WallVehicle(Protocol):
+    """What the wall task needs of a vehicle, in-process or across a link (world ENU, body FLU)."""
+
+    @property
+    def time(self) -> float: ...
+
+    def T_world_body(self) -> pin.SE3:
+        """The measured body pose."""
+        ...
+
+    def fly(self, setpoint: FlightSetpoint) -> None:
+        """One control period on the onboard flight controller."""
+        ...
+
+    def interact(self, law_step: Callable[[ToolState, TaskDynamics], WrenchCommand]) -> None:
+        """One control period with a core law at the tool, its wrench allocated onboard."""
+        ...
+
+    def normal_force(self) -> float:
+        """The wall's push on the probe along −x [N]."""
+        ...
+
+    def tip_y(self) -> float:
+        """The probe tip's y coordinate [m]."""
+        ...
+
+
+class InProcessWallVehicle:
+    """The MuJoCo vehicle in this process; forces and positions are MuJoCo's ground truth."""
+
+    def __init__(self, sim: HexSim) -> None:
+        self.sim = sim
+        self.loop = FlightLoop(sim)
+
+    @property
+    def time(self) -> float:
+        return self.sim.time
+
+    def T_world_body(self) -> pin.SE3:
+        return self.sim.T_world_body
+
+    def fly(self, setpoint: FlightSetpoint) -> None:
+        self.loop.fly(setpoint)
+
+    def interact(self, law_step) -> None:
+        self.loop.interact(law_step)
+
+    def normal_force(self) -> float:
+        return -float(self.sim.contact_force_world()[0])
+
+    def tip_y(self) -> float:
+        return float(self.sim.tip_pose().translation[1])
+
+
+WALL_START_BODY = pin.SE3(np.eye(3), np.array((1.0, 0.0, HOVER[2])))
+
+
 def wall_contact(recorder=None, progress=None, *, hold: float = 10.0, slide: float = 0.31, slide_speed: float = 0.05) -> dict[str, float]:
-    """The whole task; figures from first contact to the start of the retreat."""
-    start_body = pin.SE3(np.eye(3), np.array((1.0, 0.0, HOVER[2])))
-    sim = new_sim(wall(WALL_X, height=HOVER[2], stiffness=5000.0, friction=WALL_FRICTION, contact_timeconst=WALL_CONTACT_TIMECONST), start_body)
-    loop = FlightLoop(sim)
+    """The whole task on the in-process vehicle (see :func:`wall_mission`)."""
+    sim = new_sim(wall(WALL_X, height=HOVER[2], stiffness=5000.0, friction=WALL_FRICTION, contact_timeconst=WALL_CONTACT_TIMECONST), WALL_START_BODY)
+    return wall_mission(InProcessWallVehicle(sim), recorder, progress, hold=hold, slide=slide, slide_speed=slide_speed)
+
+
+def wall_mission(craft: WallVehicle, recorder=None, progress=None, *, hold: float = 10.0, slide: float = 0.31, slide_speed: float = 0.05, start_body: pin.SE3 = WALL_START_BODY) -> dict[str, float]:
+    """Approach the wall from ``start_body``, touch, hold 5 N for ``hold`` s, slide, retreat.
+
+    Figures from first contact to the start of the retreat; the vehicle's clock starts anywhere.
+    """
     T_body_tool = vehicle().body.T_body_tool
     tip_start = (start_body * T_body_tool).translation
+    t0 = craft.time
     approach_goal = start_body * pin.SE3(np.eye(3), np.array((WALL_X - 0.02 - tip_start[0], 0.0, 0.0)))
-    approach = GeodesicMove(start_body, approach_goal, 3.0)
-    t_contact_phase, slide_time = 4.0, slide / slide_speed
+    approach = GeodesicMove(start_body, approach_goal, 3.0, start_time=t0)
+    t_contact_phase, slide_time = t0 + 4.0, slide / slide_speed
     law = HybridMotionForce(probe_axis_constraint(), motion_gains=MotionGains.critically_damped(WALL_MOTION_FREQUENCY, 6), force_gains=WALL_FORCE_GAINS, period=PERIOD)
     setpoint = ContactSeekingForce(WALL_FORCE, search=1.5, threshold=0.5, ramp=0.5)
     hold_reference: PoseReference | None = None
@@ -254,34 +318,33 @@ def wall_contact(recorder=None, progress=None, *, hold: float = 10.0, slide: flo
     t_slide = t_retreat = math.inf
     times, forces, tip_y = [], [], []
     end = t_contact_phase + 12.0 + hold + slide_time + 3.0
-    steps = int(round(end / PERIOD))
+    steps = int(round((end - t0) / PERIOD))
     for k in range(steps):
-        t = sim.time
+        t = craft.time
         if t < t_contact_phase:
-            loop.fly(FlightSetpoint.from_pose_reference(_body_to_tool(approach.reference(t)), T_body_tool))
+            craft.fly(FlightSetpoint.from_pose_reference(_body_to_tool(approach.reference(t)), T_body_tool))
         elif t < t_retreat:
             if hold_reference is None:
-                hold_reference = PoseReference(tool_state(sim.state()).T_world_tool)
+                hold_reference = PoseReference(craft.T_world_body() * T_body_tool)
             if setpoint.contact_time is not None and math.isinf(t_slide):
                 t_slide = setpoint.contact_time + setpoint.ramp + hold
                 slide_move = GeodesicMove(hold_reference.T_world_desired, pin.SE3(np.eye(3), np.array((0.0, slide, 0.0))).act(hold_reference.T_world_desired), slide_time, start_time=t_slide)
                 t_retreat = t_slide + slide_time + 1.0
             reference = slide_move.reference(t) if slide_move is not None else hold_reference
-            loop.interact(lambda tool, dynamics: law.step(tool, reference, setpoint.wrench(tool, t), dynamics))
+            craft.interact(lambda tool, dynamics: law.step(tool, reference, setpoint.wrench(tool, t), dynamics))
             if t > t_contact_phase + 12.0 and setpoint.contact_time is None:
                 break  # never touched: the figures will say so
         else:
             if retreat is None:
-                body_now = sim.T_world_body
+                body_now = craft.T_world_body()
                 retreat = GeodesicMove(body_now, body_now * pin.SE3(np.eye(3), np.array((-0.3, 0.0, 0.0))), 2.0, start_time=t)
-            loop.fly(FlightSetpoint.from_pose_reference(_body_to_tool(retreat.reference(t)), T_body_tool))
-        force = -sim.contact_force_world()[0]
-        times.append(sim.time)
+            craft.fly(FlightSetpoint.from_pose_reference(_body_to_tool(retreat.reference(t)), T_body_tool))
+        force = craft.normal_force()
+        times.append(craft.time)
         forces.append(force)
-        tip_y.append(sim.tip_pose().translation[1])
+        tip_y.append(craft.tip_y())
         if recorder is not None and k % 5 == 0:
-            recorder.log("hex_wall_contact/normal_force", sim.time, force)
-            recorder.log("hex_wall_contact/tip_position", sim.time, sim.tip_pose().translation)
+            recorder.log("hex_wall_contact/normal_force", craft.time, force)
         if progress is not None and k % 250 == 0:
             progress.update(k, steps)
     return _wall_figures(np.array(times), np.array(forces), np.array(tip_y), setpoint, t_slide, t_retreat, slide_time)

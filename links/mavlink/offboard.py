@@ -1,0 +1,242 @@
+"""An offboard controller's side of the link: commands with acknowledgement, setpoints, telemetry.
+
+Everything crossing this class is in the package's frames (world ENU, body FLU, SI units); the
+conversion to MAVLink's NED/FRD happens in :mod:`links.mavlink.frames` only.
+
+Command levels, as the vehicle takes them:
+
+(a) :meth:`OffboardClient.send_position_target`: position/velocity/acceleration + yaw
+    (SET_POSITION_TARGET_LOCAL_NED): an outer loop (e.g. admittance) over the autopilot's loops;
+(b) :meth:`OffboardClient.send_attitude_thrust`: attitude + 3-D body thrust (SET_ATTITUDE_TARGET
+    with ``thrust_body`` and type_mask bit 32);
+(c) :meth:`OffboardClient.send_body_wrench`: a body wrench for fully actuated vehicles
+    (BODY_WRENCH_SETPOINT, the project dialect);
+(d) :meth:`OffboardClient.send_rotor_controls`: normalised rotor commands (SET_ACTUATOR_CONTROL_TARGET).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from links.mavlink import frames, px4
+from links.mavlink.endpoint import MavlinkEndpoint, mavlink
+
+_RESULT_NAMES = {value: name for name, value in vars(mavlink).items() if name.startswith("MAV_RESULT_") and isinstance(value, int)}
+_IGNORE_VELOCITY = 0b111 << 3  # SET_POSITION_TARGET_LOCAL_NED type_mask bits (set = ignore)
+_IGNORE_ACCEL = 0b111 << 6
+_IGNORE_YAW_RATE = 1 << 11
+POSITION_ONLY = _IGNORE_VELOCITY | _IGNORE_ACCEL | _IGNORE_YAW_RATE  # position and yaw
+POSITION_VELOCITY_ACCEL = _IGNORE_YAW_RATE  # position, velocity, acceleration and yaw
+
+
+class CommandError(RuntimeError):
+    """A command was denied by the vehicle or never acknowledged."""
+
+    def __init__(self, command: int, result: int | None, detail: str = "") -> None:
+        self.command, self.result = command, result
+        outcome = "no COMMAND_ACK" if result is None else _RESULT_NAMES.get(result, str(result))
+        super().__init__(f"command {command}: {outcome}{': ' + detail if detail else ''}")
+
+
+@dataclass
+class Telemetry:
+    """The latest vehicle state, in the package's frames.
+
+    Attributes:
+        time: vehicle time of the last ODOMETRY [s].
+        T_world_body: pose (ENU ← FLU).
+        twist_body: body twist (v, ω), FLU [m/s, rad/s].
+        wrench_tool: the tool's measured wrench about the tool tip, body FLU axes [N, N·m].
+        wrench_time: vehicle time of that wrench [s].
+    """
+
+    time: float = -math.inf
+    T_world_body: pin.SE3 = field(default_factory=pin.SE3.Identity)
+    twist_body: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    wrench_tool: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    wrench_time: float = -math.inf
+    armed: bool = False
+    custom_mode: int = 0
+    landed_state: int = 0
+    heartbeat_time: float = -math.inf
+    """Wall-clock time of the vehicle's last HEARTBEAT."""
+    status_texts: list[str] = field(default_factory=list)
+
+    @property
+    def mode(self) -> str:
+        return px4.name(self.custom_mode)
+
+
+class OffboardClient:
+    """Drives one vehicle (system ``target_system``, autopilot component 1) over MAVLink.
+
+    Args:
+        address: pymavlink connection string (``udpout:127.0.0.1:14540`` for a vehicle that
+            listens with ``udpin``).
+        system_id, component_id: this controller's ids (an onboard computer by default).
+        signing_key: MAVLink 2 signing key, if the vehicle requires signed messages.
+    """
+
+    def __init__(self, address: str, *, system_id: int = 254, component_id: int = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER, target_system: int = 1, signing_key: bytes | None = None) -> None:
+        self.link = MavlinkEndpoint(address, system_id=system_id, component_id=component_id, signing_key=signing_key)
+        self.target_system = target_system
+        self.telemetry = Telemetry()
+        self._acks: dict[int, int] = {}
+        self._boot = time.monotonic()
+        self._last_heartbeat_sent = -math.inf
+
+    # ------------------------------------------------------------------ receiving
+
+    def poll(self, timeout: float = 0.0) -> int:
+        """Read what has arrived (waiting up to ``timeout`` for the first message); returns how many."""
+        count = 0
+        message = self.link.receive(timeout)
+        while message is not None:
+            self._absorb(message)
+            count += 1
+            message = self.link.receive(0.0)
+        self._heartbeat_if_due()
+        return count
+
+    def _absorb(self, m) -> None:
+        if m.get_srcSystem() != self.target_system:
+            return
+        kind, t = m.get_type(), self.telemetry
+        if kind == "HEARTBEAT" and m.get_srcComponent() == 1:
+            t.armed = bool(m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+            t.custom_mode, t.heartbeat_time = m.custom_mode, time.monotonic()
+        elif kind == "ODOMETRY":
+            R = frames.rotation_from_ned_frd(frames.rotation_from_wxyz(np.asarray(m.q)))
+            t.T_world_body = pin.SE3(R, frames.ned_to_world(np.array((m.x, m.y, m.z))))
+            t.twist_body = np.concatenate((frames.frd_to_body(np.array((m.vx, m.vy, m.vz))), frames.frd_to_body(np.array((m.rollspeed, m.pitchspeed, m.yawspeed)))))
+            t.time = m.time_usec * 1e-6
+        elif kind == "TOOL_WRENCH":
+            t.wrench_tool = np.concatenate((frames.frd_to_body(np.asarray(m.force)), frames.frd_to_body(np.asarray(m.torque))))
+            t.wrench_time = m.time_usec * 1e-6
+        elif kind == "EXTENDED_SYS_STATE":
+            t.landed_state = m.landed_state
+        elif kind == "COMMAND_ACK":
+            self._acks[m.command] = m.result
+        elif kind == "STATUSTEXT":
+            t.status_texts.append(m.text)
+
+    def _heartbeat_if_due(self) -> None:
+        now = time.monotonic()
+        if now - self._last_heartbeat_sent >= 1.0:
+            self.link.mav.heartbeat_send(mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE)
+            self._last_heartbeat_sent = now
+
+    def connect(self, timeout: float = 10.0) -> None:
+        """Announce ourselves and wait for the vehicle's heartbeat.
+
+        Raises:
+            TimeoutError: no heartbeat from the vehicle within ``timeout``.
+        """
+        deadline = time.monotonic() + timeout
+        while self.telemetry.heartbeat_time == -math.inf:
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"no HEARTBEAT from system {self.target_system} within {timeout} s")
+            self._last_heartbeat_sent = -math.inf  # keep announcing until the vehicle answers
+            self.poll(0.1)
+
+    def next_state(self, after: float, timeout: float = 2.0) -> Telemetry:
+        """Wait for the pose and the tool wrench of one vehicle instant later than ``after``.
+
+        Raises:
+            TimeoutError: if they do not arrive within ``timeout`` seconds of wall time.
+        """
+        deadline = time.monotonic() + timeout
+        t = self.telemetry
+        while not (t.time > after and t.wrench_time == t.time):
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                raise TimeoutError(f"no state newer than t = {after:.3f} s within {timeout} s")
+            self.poll(min(remaining, 0.05))
+        return t
+
+    # ------------------------------------------------------------------ commands
+
+    def command(self, command: int, *params: float, timeout: float = 0.5, retries: int = 3, keep_alive=None) -> None:
+        """COMMAND_LONG, retried (confirmation 0, 1, …) until a COMMAND_ACK arrives.
+
+        Args:
+            keep_alive: called while waiting (a lockstep controller keeps its setpoints going).
+
+        Raises:
+            CommandError: on any result but ACCEPTED, or no ACK after ``retries`` tries.
+        """
+        values = list(params) + [0.0] * (7 - len(params))
+        for confirmation in range(retries):
+            self._acks.pop(command, None)
+            self.link.mav.command_long_send(self.target_system, 1, command, confirmation, *values)
+            deadline = time.monotonic() + timeout
+            while time.monotonic() < deadline:
+                if keep_alive is not None:
+                    keep_alive()
+                self.poll(0.0 if keep_alive is not None else 0.02)
+                if command in self._acks:
+                    result = self._acks.pop(command)
+                    if result == mavlink.MAV_RESULT_IN_PROGRESS:
+                        deadline = time.monotonic() + timeout
+                        continue
+                    if result != mavlink.MAV_RESULT_ACCEPTED:
+                        reason = self.telemetry.status_texts[-1] if self.telemetry.status_texts else ""
+                        raise CommandError(command, result, reason)
+                    return
+        raise CommandError(command, None)
+
+    def arm(self, **kwargs) -> None:
+        self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, **kwargs)
+
+    def disarm(self, *, force: bool = False, **kwargs) -> None:
+        self.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196 if force else 0, **kwargs)
+
+    def set_mode(self, main: px4.MainMode, sub: px4.AutoMode | int = 0, **kwargs) -> None:
+        self.command(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED, int(main), int(sub), **kwargs)
+
+    def takeoff(self, altitude_amsl: float = math.nan, **kwargs) -> None:
+        self.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, math.nan, math.nan, math.nan, altitude_amsl, **kwargs)
+
+    def land(self, **kwargs) -> None:
+        self.command(mavlink.MAV_CMD_NAV_LAND, 0, 0, 0, math.nan, math.nan, math.nan, math.nan, **kwargs)
+
+    def set_message_interval(self, message_id: int, interval: float, **kwargs) -> None:
+        """Ask for ``message_id`` every ``interval`` seconds (vehicle time)."""
+        self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, message_id, interval * 1e6, **kwargs)
+
+    # ------------------------------------------------------------------ setpoints
+
+    def _time_boot_ms(self) -> int:
+        return int((time.monotonic() - self._boot) * 1e3) & 0xFFFFFFFF
+
+    def send_position_target(self, position_world: np.ndarray, yaw_world: float, velocity_world: np.ndarray | None = None, accel_world: np.ndarray | None = None) -> None:
+        """(a) Position [m] (+ velocity [m/s], acceleration [m/s²] feed-forward) and yaw [rad], world ENU."""
+        p = frames.world_to_ned(position_world)
+        moving = velocity_world is not None or accel_world is not None
+        v = frames.world_to_ned(velocity_world) if velocity_world is not None else np.zeros(3)
+        a = frames.world_to_ned(accel_world) if accel_world is not None else np.zeros(3)
+        mask = POSITION_VELOCITY_ACCEL if moving else POSITION_ONLY
+        self.link.mav.set_position_target_local_ned_send(self._time_boot_ms(), self.target_system, 1, mavlink.MAV_FRAME_LOCAL_NED, mask, *p, *v, *a, frames.yaw_to_ned(yaw_world), 0.0)
+
+    def send_attitude_thrust(self, R_world_body: np.ndarray, thrust_body: np.ndarray) -> None:
+        """(b) Attitude (ENU ← FLU) and body thrust (FLU), normalised to the vehicle's total thrust, −1..1."""
+        q = frames.quaternion_wxyz(frames.rotation_to_ned_frd(R_world_body))
+        self.link.mav.set_attitude_target_send(self._time_boot_ms(), self.target_system, 1, mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET, q, 0.0, 0.0, 0.0, 0.0, frames.body_to_frd(thrust_body))
+
+    def send_body_wrench(self, wrench_body: np.ndarray) -> None:
+        """(c) Body wrench (f, τ) about the body origin, body FLU [N, N·m]."""
+        self.link.mav.body_wrench_setpoint_send(self._time_boot_ms(), self.target_system, 1, frames.body_to_frd(wrench_body[:3]), frames.body_to_frd(wrench_body[3:]))
+
+    def send_rotor_controls(self, controls: np.ndarray) -> None:
+        """(d) Rotor commands, each 0..1 of its maximum thrust (rotors 1–6, actuator group 0)."""
+        values = np.zeros(8)
+        values[: len(controls)] = controls
+        self.link.mav.set_actuator_control_target_send(int(time.monotonic() * 1e6), 0, self.target_system, 1, values)
+
+    def close(self) -> None:
+        self.link.close()

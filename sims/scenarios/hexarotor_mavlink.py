@@ -1,0 +1,181 @@
+"""The SITL flight test: the stand-in vehicle and an offboard interaction controller, two
+processes talking MAVLink 2 over UDP loopback, in lockstep.
+
+The controller side is :class:`MavlinkWallVehicle`: it carries the same commands the in-process
+wall task gives the vehicle (:func:`sims.scenarios.hexarotor.wall_mission`) — position/velocity/
+acceleration + yaw setpoints for the free-flight legs, the hybrid law's body wrench
+(BODY_WRENCH_SETPOINT) during contact — and reads the state back from ODOMETRY and TOOL_WRENCH.
+Its figures come from what the controller measures (the F/T reading), not MuJoCo's ground truth.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import socket
+import subprocess
+import sys
+import time
+from typing import Callable, Iterator
+
+import numpy as np
+import pinocchio as pin
+
+from interaction import ToolState, WrenchCommand
+from interaction.trajectory import min_jerk
+from interaction.types import TaskDynamics
+from links.mavlink import px4
+from links.mavlink.endpoint import mavlink
+from links.mavlink.offboard import OffboardClient, Telemetry
+from platforms.hexarotor.flight_controller import FlightSetpoint
+from sims.report import Metric, ScenarioReport
+from sims.scenarios import RunOptions, register
+from sims.scenarios.hexarotor import HOVER, PERIOD, WALL_START_BODY, vehicle, wall_mission
+
+TAKEOFF_ALTITUDE = HOVER[2]  # [m] above home
+
+
+def free_udp_port() -> int:
+    """A UDP port on 127.0.0.1 that is free now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@contextlib.contextmanager
+def vehicle_process(port: int, *, scene: str = "wall", lockstep: bool = True, max_wall_time: float = 300.0) -> Iterator[subprocess.Popen]:
+    """``interact vehicle`` on udpin:127.0.0.1:``port`` as a child process, always stopped on exit."""
+    command = [sys.executable, "-m", "sims.cli", "vehicle", "--mavlink", f"udpin:127.0.0.1:{port}", "--scene", scene, "--max-wall-time", str(max_wall_time)]
+    if lockstep:
+        command.append("--lockstep")
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        yield process
+    finally:
+        process.terminate()
+        try:
+            process.wait(timeout=5.0)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait(timeout=5.0)
+
+
+class MavlinkWallVehicle:
+    """The wall task's vehicle interface (:class:`~sims.scenarios.hexarotor.WallVehicle`) over MAVLink.
+
+    Each ``fly``/``interact`` sends one setpoint (one lockstep tick) and waits for the state that
+    follows it, so the controller sees exactly the sequence the in-process loop sees.
+    """
+
+    def __init__(self, client: OffboardClient) -> None:
+        self.client = client
+        self.body = vehicle().body
+        self.state = client.telemetry
+
+    @property
+    def time(self) -> float:
+        return self.state.time
+
+    def T_world_body(self) -> pin.SE3:
+        return self.state.T_world_body
+
+    def _advance(self) -> None:
+        self.state = self.client.next_state(after=self.state.time)
+
+    def fly(self, setpoint: FlightSetpoint) -> None:
+        yaw = math.atan2(setpoint.attitude[1, 0], setpoint.attitude[0, 0])
+        self.client.send_position_target(setpoint.position, yaw, setpoint.velocity, setpoint.accel)
+        self._advance()
+
+    def hold(self) -> None:
+        """A position setpoint at the current pose: keeps the lockstep ticking while waiting."""
+        T = self.state.T_world_body
+        self.client.send_position_target(T.translation, math.atan2(T.rotation[1, 0], T.rotation[0, 0]))
+        self._advance()
+
+    def interact(self, law_step: Callable[[ToolState, TaskDynamics], WrenchCommand]) -> None:
+        tool = self.tool_state()
+        command = law_step(tool, self.body.task_dynamics(tool.T_world_tool, tool.twist_tool))
+        self.client.send_body_wrench(self.body.wrench_at_body(command.wrench))
+        self._advance()
+
+    def tool_state(self) -> ToolState:
+        R_body_tool = self.body.T_body_tool.rotation
+        wrench = self.state.wrench_tool  # about the tip, body axes
+        wrench_tool = np.concatenate((R_body_tool.T.dot(wrench[:3]), R_body_tool.T.dot(wrench[3:])))
+        return self.body.tool_state(self.state.T_world_body, self.state.twist_body, wrench_tool)
+
+    def normal_force(self) -> float:
+        """The measured (F/T) push of the wall on the probe along −x, world frame [N]."""
+        return -float(self.state.T_world_body.rotation.dot(self.state.wrench_tool[:3])[0])
+
+    def tip_y(self) -> float:
+        return float((self.state.T_world_body * self.body.T_body_tool).translation[1])
+
+    def wait_until(self, condition: Callable[[Telemetry], bool], timeout: float) -> None:
+        """Hold (ticking) until ``condition(telemetry)`` or ``timeout`` seconds of vehicle time.
+
+        Raises:
+            TimeoutError: if the condition is not met in time.
+        """
+        deadline = self.state.time + timeout
+        while not condition(self.state):
+            if self.state.time > deadline:
+                raise TimeoutError(f"vehicle did not reach the expected state within {timeout} s (mode {self.state.mode})")
+            self.hold()
+
+
+def fly_wall_mission(client: OffboardClient, options: RunOptions, *, hold: float = 10.0) -> dict[str, float]:
+    """Arm, take off, switch to offboard, run the wall task, land, disarm."""
+    client.connect(timeout=20.0)
+    for message_id in (mavlink.MAVLINK_MSG_ID_ODOMETRY, mavlink.MAVLINK_MSG_ID_TOOL_WRENCH):
+        client.set_message_interval(message_id, PERIOD)
+    craft = MavlinkWallVehicle(client)
+    craft.state = client.next_state(after=-math.inf)
+    client.arm(keep_alive=craft.hold)
+    client.takeoff(keep_alive=craft.hold)
+    craft.wait_until(lambda t: t.mode == "AUTO.LOITER", timeout=15.0)
+    craft.wait_until(lambda t: abs(t.T_world_body.translation[2] - TAKEOFF_ALTITUDE) < 0.02 and np.linalg.norm(t.twist_body[:3]) < 0.05, timeout=10.0)
+    # Go to the start of the wall task on position setpoints (PX4 wants the stream before OFFBOARD).
+    for _ in range(int(1.2 / PERIOD)):
+        craft.fly(FlightSetpoint(craft.state.T_world_body.translation.copy(), np.eye(3)))
+    client.set_mode(px4.MainMode.OFFBOARD, keep_alive=craft.hold)
+    start = WALL_START_BODY
+    first = craft.state.T_world_body.translation.copy()
+    for k in range(int(4.0 / PERIOD)):
+        blend, _, _ = min_jerk(k * PERIOD / 3.0)
+        craft.fly(FlightSetpoint(first + blend * (start.translation - first), np.eye(3)))
+    options.progress.start("wall task over MAVLink")
+    figures = wall_mission(craft, options.recorder, options.progress, hold=hold, start_body=start)
+    client.land(keep_alive=craft.hold)
+    craft.wait_until(lambda t: t.landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND, timeout=20.0)
+    client.disarm(keep_alive=craft.hold)
+    craft.wait_until(lambda t: not t.armed, timeout=2.0)
+    figures["refused_setpoints"] = float(sum("refused" in text for text in client.telemetry.status_texts))
+    return figures
+
+
+@register("hex-mavlink-wall", "SITL flight test: stand-in vehicle + offboard hybrid controller as two processes over MAVLink (lockstep): take off, touch the wall with 5 N, hold, slide, land")
+def run_hex_mavlink_wall(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("hex-mavlink-wall")
+    port = free_udp_port()
+    started = time.monotonic()
+    with vehicle_process(port, scene="wall", lockstep=True) as process:
+        client = OffboardClient(f"udpout:127.0.0.1:{port}")
+        try:
+            figures = fly_wall_mission(client, options)
+        finally:
+            client.close()
+        if process.poll() is not None:
+            raise RuntimeError(f"the vehicle process exited early: {process.stderr.read().decode()[-2000:]}")
+    report.metrics += [
+        Metric.at_most("force_rms_error_N", figures["force_rms_error"], 0.6, "N"),
+        Metric.equal("contact_losses", figures["contact_losses"], 0.0),
+        Metric.at_most("force_steady_error_N", figures["force_steady_error"], 0.3, "N"),
+        Metric.at_least("slide_distance_m", figures["slide_distance"], 0.3, "m"),
+        Metric.reported("impact_peak_ratio", figures["impact_peak_ratio"], "1"),
+        Metric.equal("refused_setpoints", figures["refused_setpoints"], 0.0),
+        Metric.reported("wall_time_s", time.monotonic() - started, "s"),
+    ]
+    options.recorder.save()
+    return report
