@@ -147,6 +147,7 @@ class StandInVehicle:
         self.refused_setpoints = 0
         """Setpoints refused (NaN, out of range, wrong target): each also sent as STATUSTEXT."""
         self.thrust_command = np.zeros(self.model.rotor_count)
+        self._stopping = False
 
     # ---------------------------------------------------------------------------------- physics
 
@@ -553,27 +554,27 @@ class StandInVehicle:
     # ---------------------------------------------------------------------------------- run
 
     def run(self, *, max_sim_time: float = math.inf, max_wall_time: float = math.inf) -> None:
-        """Serve until ``max_sim_time`` of simulation or ``max_wall_time`` of wall time."""
+        """Serve until ``max_sim_time`` of simulation or ``max_wall_time`` of wall time.
+
+        The clock ticks every control period of wall time; in lockstep a received setpoint ticks it
+        at once instead, and the wall-clock ticks resume only after LOCKSTEP_GRACE without one.
+        """
         start = time.monotonic()
-        origin = start - self.time  # wall time at which sim time would have been zero
-        last_tick_wall = start
-        while self.time < max_sim_time and time.monotonic() - start < max_wall_time:
-            if self.lockstep:
-                message = self.link.receive(0.005)
-                if message is not None and self.handle(message):
+        next_tick = start + (LOCKSTEP_GRACE if self.lockstep else CONTROL_PERIOD)
+        self._stopping = False
+        while self.time < max_sim_time and time.monotonic() - start < max_wall_time and not self._stopping:
+            message = self.link.receive(max(0.0, next_tick - time.monotonic()))
+            if message is not None:
+                if self.handle(message) and self.lockstep:
                     self._step_and_report()
-                    last_tick_wall = time.monotonic()
-                elif time.monotonic() - last_tick_wall > LOCKSTEP_GRACE:
-                    self._step_and_report()  # nobody drives the clock: run on in real time
-                    last_tick_wall += CONTROL_PERIOD
-                    _sleep_until(last_tick_wall)
-                    origin = last_tick_wall - self.time
-            else:
-                deadline = origin + self.time + CONTROL_PERIOD
-                while (message := self.link.receive(0.0)) is not None:
-                    self.handle(message)
-                self._step_and_report()
-                _sleep_until(deadline)
+                    next_tick = time.monotonic() + LOCKSTEP_GRACE
+                continue
+            self._step_and_report()
+            next_tick = max(next_tick + CONTROL_PERIOD, time.monotonic() - 0.05)  # late: catch up, but no long burst
+
+    def stop(self) -> None:
+        """Make :meth:`run` return (from another thread)."""
+        self._stopping = True
 
     def _step_and_report(self) -> None:
         self.tick()
@@ -616,9 +617,3 @@ def _finite_scalar(name: str, value: float) -> float:
 def _message_name(message_id: int) -> str | None:
     cls = mavlink.mavlink_map.get(message_id)
     return None if cls is None else cls.msgname
-
-
-def _sleep_until(deadline: float) -> None:
-    remaining = deadline - time.monotonic()
-    if remaining > 0:
-        time.sleep(remaining)

@@ -87,6 +87,11 @@ class OffboardClient:
         self.target_system = target_system
         self.telemetry = Telemetry()
         self._acks: dict[int, int] = {}
+        self.latest: dict[str, object] = {}
+        """The last message of each type from the vehicle."""
+        self.parameters: dict[str, float] = {}
+        """PARAM_VALUEs received, by name."""
+        self.parameter_count = 0
         self._boot = time.monotonic()
         self._last_heartbeat_sent = -math.inf
 
@@ -107,6 +112,7 @@ class OffboardClient:
         if m.get_srcSystem() != self.target_system:
             return
         kind, t = m.get_type(), self.telemetry
+        self.latest[kind] = m
         if kind == "HEARTBEAT" and m.get_srcComponent() == 1:
             t.armed = bool(m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
             t.custom_mode, t.heartbeat_time = m.custom_mode, time.monotonic()
@@ -124,6 +130,9 @@ class OffboardClient:
             self._acks[m.command] = m.result
         elif kind == "STATUSTEXT":
             t.status_texts.append(m.text)
+        elif kind == "PARAM_VALUE":
+            self.parameters[m.param_id] = m.param_value
+            self.parameter_count = m.param_count
 
     def _heartbeat_if_due(self) -> None:
         now = time.monotonic()
@@ -208,6 +217,40 @@ class OffboardClient:
     def set_message_interval(self, message_id: int, interval: float, **kwargs) -> None:
         """Ask for ``message_id`` every ``interval`` seconds (vehicle time)."""
         self.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, message_id, interval * 1e6, **kwargs)
+
+    def read_parameters(self, timeout: float = 2.0) -> dict[str, float]:
+        """PARAM_REQUEST_LIST, then every PARAM_VALUE until all ``param_count`` have arrived.
+
+        Raises:
+            TimeoutError: if some are missing after ``timeout`` seconds.
+        """
+        self.parameters.clear()
+        self.link.mav.param_request_list_send(self.target_system, 1)
+        deadline = time.monotonic() + timeout
+        while not (self.parameter_count and len(self.parameters) >= self.parameter_count):
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"got {len(self.parameters)} of {self.parameter_count} parameters")
+            self.poll(0.05)
+        return dict(self.parameters)
+
+    def set_parameter(self, name: str, value: float, timeout: float = 1.0) -> float:
+        """PARAM_SET; returns the value the vehicle holds afterwards (unchanged if it refused).
+
+        Raises:
+            TimeoutError: no PARAM_VALUE for ``name`` within ``timeout``.
+        """
+        self.parameters.pop(name, None)
+        deadline = time.monotonic() + timeout
+        resend = -math.inf
+        while name not in self.parameters:
+            now = time.monotonic()
+            if now > deadline:
+                raise TimeoutError(f"no PARAM_VALUE for {name}")
+            if now - resend > 0.5:  # UDP: repeat until answered, as ground stations do
+                self.link.mav.param_set_send(self.target_system, 1, name.encode(), value, mavlink.MAV_PARAM_TYPE_REAL32)
+                resend = now
+            self.poll(0.05)
+        return self.parameters[name]
 
     # ------------------------------------------------------------------ setpoints
 

@@ -299,10 +299,22 @@ def wall_contact(recorder=None, progress=None, *, hold: float = 10.0, slide: flo
     return wall_mission(InProcessWallVehicle(sim), recorder, progress, hold=hold, slide=slide, slide_speed=slide_speed)
 
 
-def wall_mission(craft: WallVehicle, recorder=None, progress=None, *, hold: float = 10.0, slide: float = 0.31, slide_speed: float = 0.05, start_body: pin.SE3 = WALL_START_BODY) -> dict[str, float]:
+def wall_mission(
+    craft: WallVehicle,
+    recorder=None,
+    progress=None,
+    *,
+    hold: float = 10.0,
+    slide: float = 0.31,
+    slide_speed: float = 0.05,
+    start_body: pin.SE3 = WALL_START_BODY,
+    stop_after_contact: float = math.inf,
+) -> dict[str, float]:
     """Approach the wall from ``start_body``, touch, hold 5 N for ``hold`` s, slide, retreat.
 
     Figures from first contact to the start of the retreat; the vehicle's clock starts anywhere.
+    ``stop_after_contact`` ends the task that long after the first contact (fault injection:
+    the controller goes silent while pressing on the wall).
     """
     T_body_tool = vehicle().body.T_body_tool
     tip_start = (start_body * T_body_tool).translation
@@ -334,6 +346,8 @@ def wall_mission(craft: WallVehicle, recorder=None, progress=None, *, hold: floa
             craft.interact(lambda tool, dynamics: law.step(tool, reference, setpoint.wrench(tool, t), dynamics))
             if t > t_contact_phase + 12.0 and setpoint.contact_time is None:
                 break  # never touched: the figures will say so
+            if setpoint.contact_time is not None and t > setpoint.contact_time + stop_after_contact:
+                break
         else:
             if retreat is None:
                 body_now = craft.T_world_body()
@@ -345,6 +359,7 @@ def wall_mission(craft: WallVehicle, recorder=None, progress=None, *, hold: floa
         tip_y.append(craft.tip_y())
         if recorder is not None and k % 5 == 0:
             recorder.log("hex_wall_contact/normal_force", craft.time, force)
+            recorder.log("hex_wall_contact/tip_y", craft.time, tip_y[-1])
         if progress is not None and k % 250 == 0:
             progress.update(k, steps)
     return _wall_figures(np.array(times), np.array(forces), np.array(tip_y), setpoint, t_slide, t_retreat, slide_time)
@@ -366,7 +381,7 @@ def _wall_figures(times, forces, tip_y, setpoint, t_slide, t_retreat, slide_time
     steady = (times >= t_slide - 5.0) & (times < t_slide)
     sliding = (times >= t_slide) & (times <= t_slide + slide_time)
     return {
-        "force_steady_error": abs(float(np.mean(forces[steady])) - WALL_FORCE),
+        "force_steady_error": abs(float(np.mean(forces[steady])) - WALL_FORCE) if np.any(steady) else math.nan,
         "force_rms_error": float(np.sqrt(np.mean((forces[after_ramp] - WALL_FORCE) ** 2))),
         "contact_losses": float(contact_losses(forces[in_contact_phase])),
         "impact_peak_ratio": float(np.max(forces[(times >= t0) & (times < t0 + 1.0)])) / WALL_FORCE,

@@ -125,8 +125,9 @@ class MavlinkWallVehicle:
             self.hold()
 
 
-def fly_wall_mission(client: OffboardClient, options: RunOptions, *, hold: float = 10.0) -> dict[str, float]:
-    """Arm, take off, switch to offboard, run the wall task, land, disarm."""
+def take_off_into_offboard(client: OffboardClient) -> MavlinkWallVehicle:
+    """Connect, ask for the per-tick state, arm, take off, and switch to OFFBOARD at the start of
+    the wall task (streaming setpoints first, as PX4 requires)."""
     client.connect(timeout=20.0)
     for message_id in (mavlink.MAVLINK_MSG_ID_ODOMETRY, mavlink.MAVLINK_MSG_ID_TOOL_WRENCH):
         client.set_message_interval(message_id, PERIOD)
@@ -136,21 +137,29 @@ def fly_wall_mission(client: OffboardClient, options: RunOptions, *, hold: float
     client.takeoff(keep_alive=craft.hold)
     craft.wait_until(lambda t: t.mode == "AUTO.LOITER", timeout=15.0)
     craft.wait_until(lambda t: abs(t.T_world_body.translation[2] - TAKEOFF_ALTITUDE) < 0.02 and np.linalg.norm(t.twist_body[:3]) < 0.05, timeout=10.0)
-    # Go to the start of the wall task on position setpoints (PX4 wants the stream before OFFBOARD).
     for _ in range(int(1.2 / PERIOD)):
-        craft.fly(FlightSetpoint(craft.state.T_world_body.translation.copy(), np.eye(3)))
+        craft.hold()
     client.set_mode(px4.MainMode.OFFBOARD, keep_alive=craft.hold)
-    start = WALL_START_BODY
     first = craft.state.T_world_body.translation.copy()
     for k in range(int(4.0 / PERIOD)):
         blend, _, _ = min_jerk(k * PERIOD / 3.0)
-        craft.fly(FlightSetpoint(first + blend * (start.translation - first), np.eye(3)))
-    options.progress.start("wall task over MAVLink")
-    figures = wall_mission(craft, options.recorder, options.progress, hold=hold, start_body=start)
+        craft.fly(FlightSetpoint(first + blend * (WALL_START_BODY.translation - first), np.eye(3)))
+    return craft
+
+
+def land_and_disarm(client: OffboardClient, craft: MavlinkWallVehicle) -> None:
     client.land(keep_alive=craft.hold)
     craft.wait_until(lambda t: t.landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND, timeout=20.0)
     client.disarm(keep_alive=craft.hold)
     craft.wait_until(lambda t: not t.armed, timeout=2.0)
+
+
+def fly_wall_mission(client: OffboardClient, options: RunOptions, *, hold: float = 10.0) -> dict[str, float]:
+    """Arm, take off, switch to offboard, run the wall task, land, disarm."""
+    craft = take_off_into_offboard(client)
+    options.progress.start("wall task over MAVLink")
+    figures = wall_mission(craft, options.recorder, options.progress, hold=hold, start_body=WALL_START_BODY)
+    land_and_disarm(client, craft)
     figures["refused_setpoints"] = float(sum("refused" in text for text in client.telemetry.status_texts))
     return figures
 
