@@ -48,14 +48,12 @@ from platforms.hexarotor import Allocator, HexarotorModel
 from platforms.hexarotor.flight_controller import FlightController, FlightGains, FlightSetpoint
 from platforms.hexarotor.rotor_dynamics import RotorLagCompensation
 from sims.hexarotor import HexSim, build_hexarotor_model, wall
+from sims.hexarotor_sensors import HOME, HexSensors
 
 CONTROL_PERIOD = 0.002  # [s], the onboard loop (500 Hz)
 ROTOR_TIME_CONSTANT = 0.03  # [s], the MJCF's actuator filter
 FORCE_ARM = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 that forces the action
 PREARM_CHECK = 0x10000000  # MAV_SYS_STATUS_PREARM_CHECK
-HOME = (47.397742, 8.545594, 488.0)  # PX4's default home: lat [deg], lon [deg], alt AMSL [m]
-MAGNETIC_FIELD_NED = np.array((0.217, 0.013, 0.430))  # [gauss] at PX4's default home
-EARTH_RADIUS = 6_371_000.0  # [m]
 WALL_X = 2.0  # [m], where the "wall" scene's wall stands (facing −x)
 LOCKSTEP_GRACE = 0.1  # [s] of wall time without a setpoint before lockstep runs on in real time
 OFFBOARD_MIN_RATE = 2.0  # [Hz], and for OFFBOARD_MIN_DURATION [s], before OFFBOARD is accepted
@@ -120,6 +118,7 @@ class StandInVehicle:
         if scene not in ("open", "wall"):
             raise ValueError(f"scene must be 'open' or 'wall', got {scene!r}")
         self.model = HexarotorModel.load()
+        self.sensors = HexSensors(self.model)  # telemetry is the estimator's output: no noise
         surface = wall(WALL_X, height=1.5, stiffness=5000.0, friction=0.3, contact_timeconst=0.01) if scene == "wall" else None
         self.sim = HexSim(build_hexarotor_model(surface), pin.SE3(np.eye(3), np.array((start_xy[0], start_xy[1], 0.3))))
         self._settle_on_ground()
@@ -527,23 +526,18 @@ class StandInVehicle:
             covariance = [math.nan] * 21
             mav.odometry_send(self._time_usec(), mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_BODY_FRD, *position_ned, q, *velocity_frd, *rates_frd, covariance, covariance, 0, mavlink.MAV_ESTIMATOR_TYPE_NAIVE, 100)
         elif name == "HIGHRES_IMU":
-            # Specific force R^T (p̈ − g); the body's spatial acceleration plus ω × v is R^T p̈.
-            specific_force = state.accel_body[:3] + cross3(state.twist_body[3:], state.twist_body[:3]) - T.rotation.T.dot(self.model.body.gravity_world)
-            accel_frd = frames.body_to_frd(specific_force)
-            mag_frd = R_ned.T.dot(MAGNETIC_FIELD_NED)
-            altitude = HOME[2] + T.translation[2]
-            pressure_pa = 101325.0 * (1.0 - 2.25577e-5 * altitude) ** 5.25588
-            mav.highres_imu_send(self._time_usec(), *accel_frd, *rates_frd, *mag_frd, pressure_pa, 0.0, altitude, 15.0, 0x1FFF)
+            r = self.sensors.read(state, self.time)
+            pressure_pa = r.pressure_hpa * 100.0  # PX4 fills HIGHRES_IMU.abs_pressure in Pa (SCALED_PRESSURE in hPa)
+            mav.highres_imu_send(self._time_usec(), *r.accel_frd, *r.gyro_frd, *r.mag_frd, pressure_pa, 0.0, r.altitude_amsl, r.temperature, 0x1FFF)
         elif name in ("GLOBAL_POSITION_INT", "GPS_RAW_INT"):
-            lat, lon = _geodetic(position_ned)
-            altitude = HOME[2] + T.translation[2]
+            r = self.sensors.read(state, self.time)
             if name == "GLOBAL_POSITION_INT":
                 heading = math.degrees(math.atan2(R_ned[1, 0], R_ned[0, 0])) % 360.0
-                mav.global_position_int_send(self._time_boot_ms(), int(lat * 1e7), int(lon * 1e7), int(altitude * 1e3), int(T.translation[2] * 1e3), *(int(round(v * 100)) for v in velocity_ned), int(heading * 100))
+                mav.global_position_int_send(self._time_boot_ms(), int(round(r.latitude * 1e7)), int(round(r.longitude * 1e7)), int(r.altitude_amsl * 1e3), int(T.translation[2] * 1e3), *(int(round(v * 100)) for v in r.velocity_ned), int(heading * 100))
             else:
-                speed = float(np.hypot(velocity_ned[0], velocity_ned[1]))
-                course = math.degrees(math.atan2(velocity_ned[1], velocity_ned[0])) % 360.0
-                mav.gps_raw_int_send(self._time_usec(), mavlink.GPS_FIX_TYPE_3D_FIX, int(lat * 1e7), int(lon * 1e7), int(altitude * 1e3), 80, 120, int(speed * 100), int(course * 100), 12)
+                speed = float(np.hypot(r.gps_velocity_ned[0], r.gps_velocity_ned[1]))
+                course = math.degrees(math.atan2(r.gps_velocity_ned[1], r.gps_velocity_ned[0])) % 360.0
+                mav.gps_raw_int_send(self._time_usec(), mavlink.GPS_FIX_TYPE_3D_FIX, int(round(r.latitude * 1e7)), int(round(r.longitude * 1e7)), int(r.altitude_amsl * 1e3), 80, 120, int(speed * 100), int(course * 100), 12)
         elif name == "ACTUATOR_OUTPUT_STATUS":
             outputs = list(state.thrusts / self.model.thrust_max) + [0.0] * (32 - self.model.rotor_count)
             mav.actuator_output_status_send(self._time_usec(), (1 << self.model.rotor_count) - 1, outputs)
@@ -592,13 +586,6 @@ def _tool_wrench_in_body_axes(model: HexarotorModel, wrench_tool: np.ndarray) ->
 
 def _level_with_yaw(R: np.ndarray) -> np.ndarray:
     return pin.rpy.rpyToMatrix(0.0, 0.0, math.atan2(R[1, 0], R[0, 0]))
-
-
-def _geodetic(position_ned: np.ndarray) -> tuple[float, float]:
-    """Latitude and longitude [deg] of a local NED position around HOME (flat Earth, fine at tens of metres)."""
-    lat = HOME[0] + math.degrees(position_ned[0] / EARTH_RADIUS)
-    lon = HOME[1] + math.degrees(position_ned[1] / (EARTH_RADIUS * math.cos(math.radians(HOME[0]))))
-    return lat, lon
 
 
 def _finite_vector(name: str, values) -> np.ndarray:

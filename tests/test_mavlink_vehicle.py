@@ -16,7 +16,8 @@ import pytest
 from links.mavlink import px4
 from links.mavlink.endpoint import mavlink
 from links.mavlink.offboard import CommandError, OffboardClient
-from sims.mavlink_vehicle import HOME, MAGNETIC_FIELD_NED, PREARM_CHECK, StandInVehicle
+from sims.hexarotor_sensors import HOME, MAGNETIC_FIELD_NED
+from sims.mavlink_vehicle import PREARM_CHECK, StandInVehicle
 from sims.scenarios.hexarotor_mavlink import MavlinkWallVehicle, free_udp_port
 
 KEY = bytes(range(1, 33))

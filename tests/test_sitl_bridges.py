@@ -1,0 +1,250 @@
+"""The PX4 and ArduPilot physics bridges against peers written from the published protocols and
+from what the real autopilots were seen to require (../shared/sitl-facts.md), and the files a
+user flies the MuJoCo hexarotor with."""
+
+from __future__ import annotations
+
+import json
+import socket
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from links.mavlink.endpoint import MavlinkEndpoint
+from platforms.hexarotor import Allocator, HexarotorModel
+from sims import sitl_files
+from sims.ardupilot_bridge import MAGIC_16, MAGIC_32, PACKET_16, PACKET_32, ArduPilotBridge, pwm_to_thrust
+from sims.px4_bridge import ARMED, FIELDS_UPDATED, LOCKSTEP, Px4Bridge
+
+G = 9.81
+
+
+def _free_port(kind: int) -> int:
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def model() -> HexarotorModel:
+    return HexarotorModel.load()
+
+
+def _hover_fraction(model: HexarotorModel, scale: float) -> np.ndarray:
+    force = np.array((0.0, 0.0, scale * model.mass * G))  # through the centre of mass: no torque about it
+    wrench = np.concatenate((force, np.cross(model.body.com_body, force)))
+    return Allocator(model).allocate(wrench).thrusts / model.thrust_max
+
+
+# ------------------------------------------------------------------------------------ PX4
+
+
+def _receive(peer: MavlinkEndpoint, kind: str, timeout: float = 2.0):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        message = peer.receive(0.05)
+        if message is not None and message.get_type() == kind:
+            return message
+    raise AssertionError(f"no {kind} within {timeout} s")
+
+
+def test_px4_bridge_free_runs_then_locksteps_on_actuator_messages(model) -> None:
+    port = _free_port(socket.SOCK_STREAM)
+    bridge = Px4Bridge(port, noise_seed=None)
+    thread = threading.Thread(target=bridge.serve, kwargs={"max_wall_time": 60.0}, daemon=True)
+    thread.start()
+    peer = MavlinkEndpoint(f"tcp:127.0.0.1:{port}", system_id=1, component_id=1)  # PX4 is the TCP client
+    try:
+        # Free run: sensors at 250 Hz of sim time, specific force at rest, PX4's field mask, sensor id 0.
+        first = _receive(peer, "HIL_SENSOR")
+        second = _receive(peer, "HIL_SENSOR")
+        assert second.time_usec - first.time_usec == 4000
+        assert first.fields_updated == FIELDS_UPDATED and first.id == 0
+        np.testing.assert_allclose((first.xacc, first.yacc, first.zacc), (0.0, 0.0, -G), atol=0.05)
+        assert 900 < first.abs_pressure < 1013.25  # hPa at 488 m
+        # Disarmed (mode without bit 128): non-zero controls do nothing; the first message switches to lockstep.
+        controls = np.zeros(16)
+        controls[:6] = 0.9
+        sensors = []
+        for _ in range(50):
+            peer.mav.hil_actuator_controls_send(0, controls, 0, LOCKSTEP)
+            sensors.append(_receive(peer, "HIL_SENSOR"))
+        assert bridge.lockstep and np.diff([m.time_usec for m in sensors]).tolist() == [4000] * 49  # one 4 ms step per message
+        assert bridge.sim.T_world_body.translation[2] < 0.2  # still on the ground
+        # Armed, 1.2 × hover thrust: it climbs, and the accelerometer reads the thrust's specific force.
+        controls[:6] = _hover_fraction(model, 1.2)
+        z0 = bridge.sim.T_world_body.translation[2]
+        for _ in range(250):  # 1 s
+            peer.mav.hil_actuator_controls_send(0, controls, ARMED, LOCKSTEP)
+            sensor = _receive(peer, "HIL_SENSOR")
+        assert sensor.zacc == pytest.approx(-1.2 * G, rel=0.03)
+        assert bridge.sim.T_world_body.translation[2] - z0 > 0.5 * 0.2 * G * 0.5**2  # climbed (lift-off takes a moment)
+    finally:
+        bridge.stop()
+        thread.join(timeout=5.0)
+        peer.close()
+        bridge.close()
+
+
+def test_px4_bridge_gps_and_ground_truth_agree(model) -> None:
+    port = _free_port(socket.SOCK_STREAM)
+    bridge = Px4Bridge(port, noise_seed=None, start_xy=(3.0, 4.0))
+    thread = threading.Thread(target=bridge.serve, kwargs={"max_wall_time": 30.0}, daemon=True)
+    thread.start()
+    peer = MavlinkEndpoint(f"tcp:127.0.0.1:{port}", system_id=1, component_id=1)
+    try:
+        gps = _receive(peer, "HIL_GPS")
+        truth = _receive(peer, "HIL_STATE_QUATERNION")
+        assert gps.fix_type == 3 and gps.satellites_visible >= 6
+        # World (3, 4) ENU is 4 m north, 3 m east of home.
+        north = (gps.lat * 1e-7 - 47.397742) * np.pi / 180 * 6_371_000.0
+        east = (gps.lon * 1e-7 - 8.545594) * np.pi / 180 * 6_371_000.0 * np.cos(np.radians(47.397742))
+        assert (north, east) == pytest.approx((4.0, 3.0), abs=0.02)
+        assert (truth.lat, truth.lon) == (gps.lat, gps.lon)
+        q = np.array(truth.attitude_quaternion)
+        assert abs(q[0]) == pytest.approx(np.sqrt(0.5), abs=1e-3)  # facing east: NED yaw 90°
+    finally:
+        bridge.stop()
+        thread.join(timeout=5.0)
+        peer.close()
+        bridge.close()
+
+
+# ------------------------------------------------------------------------------------ ArduPilot
+
+
+class ArduPilotPeer:
+    """ArduPilot's side of the JSON backend: servo packets from an ephemeral port."""
+
+    def __init__(self, port: int) -> None:
+        self.address = ("127.0.0.1", port)
+        self.socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.socket.bind(("127.0.0.1", 0))
+        self.socket.settimeout(2.0)
+
+    def exchange(self, frame_count: int, pwm, *, frame_rate: int = 1200, channels: int = 16) -> bytes:
+        packet, magic = (PACKET_16, MAGIC_16) if channels == 16 else (PACKET_32, MAGIC_32)
+        values = list(pwm) + [0] * (channels - len(pwm))
+        self.socket.sendto(packet.pack(magic, frame_rate, frame_count, *values), self.address)
+        return self.socket.recvfrom(4096)[0]
+
+    def close(self) -> None:
+        self.socket.close()
+
+
+def _state(reply: bytes) -> dict:
+    assert reply.startswith(b"\n") and reply.endswith(b"\n")
+    text = reply.decode().strip()
+    assert " " not in text  # ArduPilot's vector parser breaks on a space after a colon
+    return json.loads(text)
+
+
+def _pwm_for(thrust_fraction: np.ndarray) -> np.ndarray:
+    """Invert ArduPilot's curve (independently: solve the quadratic for c)."""
+    m = sitl_files.ARDUPILOT_MOTOR
+    e = m["MOT_THST_EXPO"]
+    c = (-(1 - e) + np.sqrt((1 - e) ** 2 + 4 * e * thrust_fraction)) / (2 * e)
+    return np.round(1000 + 1000 * m["MOT_SPIN_MIN"] + c * 1000 * (m["MOT_SPIN_MAX"] - m["MOT_SPIN_MIN"])).astype(int)
+
+
+def test_ardupilot_bridge_json_protocol(model) -> None:
+    port = _free_port(socket.SOCK_DGRAM)
+    bridge = ArduPilotBridge(port, noise_seed=None)
+    thread = threading.Thread(target=bridge.serve, kwargs={"max_wall_time": 60.0}, daemon=True)
+    thread.start()
+    peer = ArduPilotPeer(port)
+    try:
+        idle = [1000] * 6
+        first = _state(peer.exchange(1, idle))
+        assert set(first) >= {"timestamp", "imu", "position", "velocity", "quaternion"}
+        np.testing.assert_allclose(first["imu"]["accel_body"], (0.0, 0.0, -G), atol=0.05)
+        second = peer.exchange(2, idle)
+        assert _state(second)["timestamp"] == pytest.approx(1 / 1200)
+        assert peer.exchange(2, idle) == second  # a repeated frame: the same reply, no step
+        assert _state(peer.exchange(3, idle, channels=32))["timestamp"] == pytest.approx(2 / 1200)  # 32-channel packets
+        hover = _pwm_for(_hover_fraction(model, 1.2))
+        for frame in range(4, 4 + 1200):  # 1 s at 1.2 × hover
+            reply = peer.exchange(frame, hover)
+        state = _state(reply)
+        assert state["imu"]["accel_body"][2] == pytest.approx(-1.2 * G, rel=0.03)
+        assert state["position"][2] < -0.5  # NED: climbed
+        assert bridge.resets == 0
+        restarted = _state(peer.exchange(1, idle))  # frame_count backwards: ArduPilot restarted
+        assert bridge.resets == 1 and restarted["timestamp"] == 0.0
+        peer.socket.sendto(b"not a servo packet", peer.address)
+        deadline = time.monotonic() + 2.0
+        while bridge.malformed == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert bridge.malformed == 1
+    finally:
+        bridge.stop()
+        thread.join(timeout=5.0)
+        peer.close()
+        bridge.close()
+
+
+def test_pwm_to_thrust_matches_ardupilot_curve(model) -> None:
+    m = sitl_files.ARDUPILOT_MOTOR
+    low = 1000 + 1000 * m["MOT_SPIN_MIN"]
+    high = 1000 + 1000 * m["MOT_SPIN_MAX"]
+    thrust = pwm_to_thrust(np.array((1000.0, low, (low + high) / 2, high, 2000.0, 1500.0)), model.thrust_max)
+    e = m["MOT_THST_EXPO"]
+    assert thrust[:2].tolist() == [0.0, 0.0] and thrust[3] == pytest.approx(20.0) and thrust[4] == pytest.approx(20.0)
+    assert thrust[2] == pytest.approx(20.0 * ((1 - e) * 0.5 + e * 0.25))
+
+
+# ------------------------------------------------------------------------------------ the files
+
+
+def _px4_params(text: str) -> dict[str, float]:
+    params = {}
+    for line in text.splitlines():
+        if line.startswith("param set-default "):
+            _, _, name, value = line.split()
+            params[name] = float(value)
+    return params
+
+
+def test_px4_airframe_reproduces_the_mjcf_allocation(model) -> None:
+    """PX4's effectiveness from the airframe's CA_ROTORi_* (force CT a, moment CT (r × a) − CT KM a,
+    FRD), converted to FLU per unit thrust, equals the MJCF's allocation matrix; hover needs no
+    rotor at a limit (a wrong tilt sign would pin half of them)."""
+    params = _px4_params(sitl_files.px4_airframe(model))
+    assert params["CA_ROTOR_COUNT"] == 6 and params["MAV_TYPE"] == 13
+    D = np.diag((1.0, -1.0, -1.0))
+    columns = []
+    for i in range(6):
+        r = np.array([params[f"CA_ROTOR{i}_P{axis}"] for axis in "XYZ"])
+        a = np.array([params[f"CA_ROTOR{i}_A{axis}"] for axis in "XYZ"])
+        km = params[f"CA_ROTOR{i}_KM"]
+        force_frd, moment_frd = a, np.cross(r, a) - km * a  # per unit CT
+        columns.append(np.concatenate((D @ force_frd, D @ moment_frd)))
+    np.testing.assert_allclose(np.column_stack(columns), model.allocation, atol=2e-6)
+    hover = np.linalg.solve(np.column_stack(columns), np.array((0, 0, model.mass * G, 0, 0, 0))) / model.thrust_max
+    assert np.all((hover > 0.1) & (hover < 0.9)) and np.ptp(hover) < 1e-6
+
+
+def test_ardupilot_mixer_produces_pure_axis_wrenches(model) -> None:
+    """Each mixer column, pushed through the MJCF allocation (FRD), is a wrench on its axis only."""
+    mixer = sitl_files.ardupilot_mixer(model)
+    D = np.diag((1.0, -1.0, -1.0))
+    A_frd = np.vstack((D @ model.allocation[:3], D @ model.allocation[3:]))
+    wrenches = A_frd @ mixer  # columns: roll, pitch, yaw, throttle, forward, right
+    axis_of = {0: 3, 1: 4, 2: 5, 3: 2, 4: 0, 5: 1}  # into (fx, fy, fz, τx, τy, τz) FRD
+    for column, row in axis_of.items():
+        expected_sign = -1.0 if column == 3 else 1.0  # throttle is up: −z FRD
+        off_axis = np.delete(wrenches[:, column], row)
+        assert np.max(np.abs(off_axis)) < 1e-9 and np.sign(wrenches[row, column]) == expected_sign
+    assert np.max(np.abs(mixer)) == pytest.approx(1.0)
+    assert "Motors_6DoF:add_motor(5," in sitl_files.ardupilot_script(model)
+
+
+def test_shipped_sitl_files_are_the_generated_ones(tmp_path, model) -> None:
+    from pathlib import Path
+
+    shipped = Path(__file__).resolve().parents[1] / "sitl"
+    for path in sitl_files.write(tmp_path, model):
+        relative = path.relative_to(tmp_path)
+        assert (shipped / relative).read_text() == path.read_text(), f"sitl/{relative} is stale: run `interact sitl-files --out sitl`"
