@@ -176,11 +176,13 @@ def test_bad_setpoints_are_refused_counted_and_reported(harness) -> None:
     client.send_body_wrench(np.array((500.0, 0.0, 0.0, 0.0, 0.0, 0.0)))  # beyond IC_WRENCH_F
     client.send_attitude_thrust(np.eye(3), np.array((0.0, 0.0, 2.0)))  # outside −1..1
     client.send_rotor_controls(np.array((-0.5, 0, 0, 0, 0, 0)))  # rotors do not reverse
+    def reported() -> int:
+        return sum("Setpoint refused" in text for text in client.telemetry.status_texts)
+
     deadline = time.monotonic() + 3.0
-    while harness.vehicle.refused_setpoints < 4 and time.monotonic() < deadline:
+    while reported() < 4 and time.monotonic() < deadline:
         client.poll(0.05)
-    assert harness.vehicle.refused_setpoints == 4
-    assert sum("Setpoint refused" in text for text in client.telemetry.status_texts) == 4
+    assert reported() == 4 and harness.vehicle.refused_setpoints == 4
     craft.hold()  # and the vehicle is still serving
 
 
