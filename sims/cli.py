@@ -74,7 +74,8 @@ def demo() -> None:
 @click.option("--signing-key", default=None, help="MAVLink 2 signing key as 64 hex digits: unsigned commands are then refused.")
 @click.option("--max-wall-time", type=click.FloatRange(min=0.0, min_open=True), default=None, help="Stop after this many seconds of wall time.")
 @click.option("--max-sim-time", type=click.FloatRange(min=0.0, min_open=True), default=None, help="Stop after this many simulated seconds.")
-def vehicle_command(address: str, lockstep: bool, scene: str, signing_key: str | None, max_wall_time: float | None, max_sim_time: float | None) -> None:
+@click.option("--spin", is_flag=True, help="Poll the socket instead of sleeping (lowest latency, one core busy).")
+def vehicle_command(address: str, lockstep: bool, scene: str, signing_key: str | None, max_wall_time: float | None, max_sim_time: float | None, spin: bool) -> None:
     """Serve the MuJoCo hexarotor as a PX4-like vehicle over MAVLink (see sims.mavlink_vehicle)."""
     import math
 
@@ -89,7 +90,7 @@ def vehicle_command(address: str, lockstep: bool, scene: str, signing_key: str |
     vehicle = StandInVehicle(address, lockstep=lockstep, scene=scene, signing_key=key)
     click.echo(f"vehicle: MAV_TYPE_HEXAROTOR (PX4-like) on {address}, {'lockstep' if lockstep else 'real time'}, scene {scene}", err=True)
     try:
-        vehicle.run(max_sim_time=max_sim_time or math.inf, max_wall_time=max_wall_time or math.inf)
+        vehicle.run(max_sim_time=max_sim_time or math.inf, max_wall_time=max_wall_time or math.inf, spin=spin)
     except KeyboardInterrupt:
         pass
     finally:

@@ -34,6 +34,7 @@ setpoints, not GCS heartbeats, decide the offboard failsafe).
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass
@@ -459,19 +460,18 @@ class StandInVehicle:
     def _time_usec(self) -> int:
         return int(self.time * 1e6)
 
-    def send_telemetry(self, force_names: tuple[str, ...] = ()) -> None:
-        """Send every message whose interval has elapsed (sim time), and ``force_names`` now."""
-        state = None
+    def send_telemetry(self) -> None:
+        """Send every message whose interval has elapsed (sim time), the most frequent first (a
+        lockstep controller waits for its per-tick state, not for the slower status messages)."""
+        snapshot = None
         now = self.time + 1e-9
-        for name, interval in self._intervals.items():
-            due = interval != math.inf and now >= self._next_send[name]
-            if not (due or name in force_names):
+        for name, interval in sorted(self._intervals.items(), key=lambda item: item[1]):
+            if interval == math.inf or now < self._next_send[name]:
                 continue
-            state = state or self.sim.state()
-            self._send(name, state)
-            if due:
-                following = self._next_send[name] + interval
-                self._next_send[name] = following if following > now else now + interval  # no bursts after a pause
+            snapshot = snapshot or _Snapshot(self.sim.state())
+            self._send(name, snapshot)
+            following = self._next_send[name] + interval
+            self._next_send[name] = following if following > now else now + interval  # no bursts after a pause
 
     def _send_once(self, message_id: int) -> bool:
         name = _message_name(message_id)
@@ -480,19 +480,13 @@ class StandInVehicle:
             self.link.mav.autopilot_version_send(capabilities, (1 << 24) | (16 << 16), 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0)
             return True
         if name in DEFAULT_INTERVALS:
-            self._send(name, self.sim.state())
+            self._send(name, _Snapshot(self.sim.state()))
             return True
         return False
 
-    def _send(self, name: str, state) -> None:
-        mav = self.link.mav
+    def _send(self, name: str, snapshot: "_Snapshot") -> None:
+        mav, state = self.link.mav, snapshot.state
         T = state.T_world_body
-        R_ned = frames.rotation_to_ned_frd(T.rotation)
-        q = frames.quaternion_wxyz(R_ned)
-        position_ned = frames.world_to_ned(T.translation)
-        velocity_world = T.rotation.dot(state.twist_body[:3])
-        velocity_ned = frames.world_to_ned(velocity_world)
-        rates_frd = frames.body_to_frd(state.twist_body[3:])
         if name == "HEARTBEAT":
             base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (mavlink.MAV_MODE_FLAG_SAFETY_ARMED if self.armed else 0)
             status = mavlink.MAV_STATE_ACTIVE if self.armed else mavlink.MAV_STATE_STANDBY
@@ -515,16 +509,16 @@ class StandInVehicle:
                 landed_state = mavlink.MAV_LANDED_STATE_IN_AIR
             mav.extended_sys_state_send(mavlink.MAV_VTOL_STATE_MC, landed_state)
         elif name == "ATTITUDE":
-            roll, pitch, yaw = pin.rpy.matrixToRpy(R_ned)
-            mav.attitude_send(self._time_boot_ms(), roll, pitch, yaw, *rates_frd)
+            roll, pitch, yaw = pin.rpy.matrixToRpy(snapshot.R_ned)
+            mav.attitude_send(self._time_boot_ms(), roll, pitch, yaw, *snapshot.rates_frd)
         elif name == "ATTITUDE_QUATERNION":
-            mav.attitude_quaternion_send(self._time_boot_ms(), *q, *rates_frd)
+            mav.attitude_quaternion_send(self._time_boot_ms(), *snapshot.q, *snapshot.rates_frd)
         elif name == "LOCAL_POSITION_NED":
-            mav.local_position_ned_send(self._time_boot_ms(), *position_ned, *velocity_ned)
+            mav.local_position_ned_send(self._time_boot_ms(), *snapshot.position_ned, *snapshot.velocity_ned)
         elif name == "ODOMETRY":
             velocity_frd = frames.body_to_frd(state.twist_body[:3])
             covariance = [math.nan] * 21
-            mav.odometry_send(self._time_usec(), mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_BODY_FRD, *position_ned, q, *velocity_frd, *rates_frd, covariance, covariance, 0, mavlink.MAV_ESTIMATOR_TYPE_NAIVE, 100)
+            mav.odometry_send(self._time_usec(), mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_BODY_FRD, *snapshot.position_ned, snapshot.q, *velocity_frd, *snapshot.rates_frd, covariance, covariance, 0, mavlink.MAV_ESTIMATOR_TYPE_NAIVE, 100)
         elif name == "HIGHRES_IMU":
             r = self.sensors.read(state, self.time)
             pressure_pa = r.pressure_hpa * 100.0  # PX4 fills HIGHRES_IMU.abs_pressure in Pa (SCALED_PRESSURE in hPa)
@@ -532,7 +526,7 @@ class StandInVehicle:
         elif name in ("GLOBAL_POSITION_INT", "GPS_RAW_INT"):
             r = self.sensors.read(state, self.time)
             if name == "GLOBAL_POSITION_INT":
-                heading = math.degrees(math.atan2(R_ned[1, 0], R_ned[0, 0])) % 360.0
+                heading = math.degrees(math.atan2(snapshot.R_ned[1, 0], snapshot.R_ned[0, 0])) % 360.0
                 mav.global_position_int_send(self._time_boot_ms(), int(round(r.latitude * 1e7)), int(round(r.longitude * 1e7)), int(r.altitude_amsl * 1e3), int(T.translation[2] * 1e3), *(int(round(v * 100)) for v in r.velocity_ned), int(heading * 100))
             else:
                 speed = float(np.hypot(r.gps_velocity_ned[0], r.gps_velocity_ned[1]))
@@ -547,17 +541,21 @@ class StandInVehicle:
 
     # ---------------------------------------------------------------------------------- run
 
-    def run(self, *, max_sim_time: float = math.inf, max_wall_time: float = math.inf) -> None:
+    def run(self, *, max_sim_time: float = math.inf, max_wall_time: float = math.inf, spin: bool = False) -> None:
         """Serve until ``max_sim_time`` of simulation or ``max_wall_time`` of wall time.
 
         The clock ticks every control period of wall time; in lockstep a received setpoint ticks it
         at once instead, and the wall-clock ticks resume only after LOCKSTEP_GRACE without one.
+        ``spin`` polls the socket instead of sleeping in select(): one core busy, but no wake-up
+        latency of an idle core (a few hundred µs on a virtual machine).
         """
         start = time.monotonic()
         next_tick = start + (LOCKSTEP_GRACE if self.lockstep else CONTROL_PERIOD)
         self._stopping = False
         while self.time < max_sim_time and time.monotonic() - start < max_wall_time and not self._stopping:
-            message = self.link.receive(max(0.0, next_tick - time.monotonic()))
+            message = self.link.receive(0.0 if spin else max(0.0, next_tick - time.monotonic()))
+            if message is None and spin and time.monotonic() < next_tick:
+                continue
             if message is not None:
                 if self.handle(message) and self.lockstep:
                     self._step_and_report()
@@ -576,6 +574,33 @@ class StandInVehicle:
 
     def close(self) -> None:
         self.link.close()
+
+
+class _Snapshot:
+    """One instant's state with its MAVLink-frame views, each computed once, on first use."""
+
+    def __init__(self, state) -> None:
+        self.state = state
+
+    @functools.cached_property
+    def R_ned(self) -> np.ndarray:
+        return frames.rotation_to_ned_frd(self.state.T_world_body.rotation)
+
+    @functools.cached_property
+    def q(self) -> np.ndarray:
+        return frames.quaternion_wxyz(self.R_ned)
+
+    @functools.cached_property
+    def position_ned(self) -> np.ndarray:
+        return frames.world_to_ned(self.state.T_world_body.translation)
+
+    @functools.cached_property
+    def velocity_ned(self) -> np.ndarray:
+        return frames.world_to_ned(self.state.T_world_body.rotation.dot(self.state.twist_body[:3]))
+
+    @functools.cached_property
+    def rates_frd(self) -> np.ndarray:
+        return frames.body_to_frd(self.state.twist_body[3:])
 
 
 def _tool_wrench_in_body_axes(model: HexarotorModel, wrench_tool: np.ndarray) -> np.ndarray:

@@ -239,3 +239,38 @@ def test_ground_station_loss_changes_nothing(harness) -> None:
     vehicle = harness.vehicle
     assert px4.name(vehicle.custom_mode) == "AUTO.LOITER" and vehicle.armed
     assert vehicle.sim.T_world_body.translation[2] == pytest.approx(1.5, abs=0.05)
+
+
+def test_setpoint_stream_keeps_offboard_alive_and_its_end_fails_safe() -> None:
+    """A real-time vehicle: a 50 Hz stream lets OFFBOARD in and holds it; when the stream stops,
+    the offboard-loss failsafe acts."""
+    from links.mavlink.offboard import SetpointStream
+
+    port = free_udp_port()
+    vehicle = StandInVehicle(f"udpin:127.0.0.1:{port}", lockstep=False)
+    thread = threading.Thread(target=vehicle.run, kwargs={"max_wall_time": 60.0}, daemon=True)
+    thread.start()
+    client = OffboardClient(f"udpout:127.0.0.1:{port}")
+    try:
+        client.connect()
+        assert client.set_parameter("COM_OF_LOSS_T", 0.3) == pytest.approx(0.3)
+        client.arm()
+        with pytest.raises(ValueError):
+            SetpointStream(5.0)  # below what PX4 accepts
+        with SetpointStream(50.0) as stream:
+            stream.set(client.send_position_target, vehicle.sim.T_world_body.translation + np.array((0.0, 0.0, 0.5)), 0.0)
+            time.sleep(1.3)
+            client.set_mode(px4.MainMode.OFFBOARD)
+            start_sent = stream.sent
+            time.sleep(1.0)
+            assert 40 <= stream.sent - start_sent <= 60  # 50 Hz
+            assert px4.name(vehicle.custom_mode) == "OFFBOARD"
+        deadline = time.monotonic() + 5.0
+        while px4.name(vehicle.custom_mode) == "OFFBOARD" and time.monotonic() < deadline:
+            client.poll(0.05)
+        assert px4.name(vehicle.custom_mode) == "AUTO.LOITER"
+    finally:
+        vehicle.stop()
+        thread.join(timeout=5.0)
+        client.close()
+        vehicle.close()

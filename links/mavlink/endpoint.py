@@ -9,6 +9,7 @@ unsigned messages are refused unless ``accept_unsigned`` lets their message id t
 
 from __future__ import annotations
 
+import threading
 import time
 from typing import Callable
 
@@ -50,6 +51,7 @@ class MavlinkEndpoint:
         self._accept_unsigned = accept_unsigned
         self.system_id = system_id
         self.component_id = component_id
+        self._send_lock = threading.Lock()  # the sequence number and the signing state are shared by sending threads
         self.malformed = 0
         """Packets dropped because they did not parse (CRC, signature, length)."""
         self.unsigned_refused = 0
@@ -57,8 +59,13 @@ class MavlinkEndpoint:
 
     @property
     def mav(self):
-        """The dialect's MAVLink object: ``endpoint.mav.heartbeat_send(...)`` and the other senders."""
+        """The dialect's MAVLink object: ``endpoint.mav.heartbeat_send(...)`` and the other senders
+        (from one thread; other threads use :meth:`send` or :meth:`locked`)."""
         return self.connection.mav
+
+    def locked(self):
+        """A context in which this thread may use :attr:`mav` while other threads send too."""
+        return self._send_lock
 
     def _unsigned_policy(self, mav, message_id: int) -> bool:
         accepted = self._accept_unsigned is not None and self._accept_unsigned(message_id)
@@ -67,8 +74,9 @@ class MavlinkEndpoint:
         return accepted
 
     def send(self, message) -> None:
-        """Send a message built with the dialect's ``*_encode`` methods."""
-        self.connection.mav.send(message)
+        """Send a message built with the dialect's ``*_encode`` methods (thread-safe)."""
+        with self._send_lock:
+            self.connection.mav.send(message)
 
     def receive(self, timeout: float = 0.0):
         """The next valid message, or None when none arrives within ``timeout`` seconds."""

@@ -17,8 +17,10 @@ Command levels, as the vehicle takes them:
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -84,6 +86,7 @@ class OffboardClient:
 
     def __init__(self, address: str, *, system_id: int = 254, component_id: int = mavlink.MAV_COMP_ID_ONBOARD_COMPUTER, target_system: int = 1, signing_key: bytes | None = None) -> None:
         self.link = MavlinkEndpoint(address, system_id=system_id, component_id=component_id, signing_key=signing_key)
+        self._mav = _LockedSender(self.link)  # senders usable from a SetpointStream thread too
         self.target_system = target_system
         self.telemetry = Telemetry()
         self._acks: dict[int, int] = {}
@@ -137,7 +140,7 @@ class OffboardClient:
     def _heartbeat_if_due(self) -> None:
         now = time.monotonic()
         if now - self._last_heartbeat_sent >= 1.0:
-            self.link.mav.heartbeat_send(mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE)
+            self._mav.heartbeat_send(mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE)
             self._last_heartbeat_sent = now
 
     def connect(self, timeout: float = 10.0) -> None:
@@ -182,7 +185,7 @@ class OffboardClient:
         values = list(params) + [0.0] * (7 - len(params))
         for confirmation in range(retries):
             self._acks.pop(command, None)
-            self.link.mav.command_long_send(self.target_system, 1, command, confirmation, *values)
+            self._mav.command_long_send(self.target_system, 1, command, confirmation, *values)
             deadline = time.monotonic() + timeout
             while time.monotonic() < deadline:
                 if keep_alive is not None:
@@ -225,7 +228,7 @@ class OffboardClient:
             TimeoutError: if some are missing after ``timeout`` seconds.
         """
         self.parameters.clear()
-        self.link.mav.param_request_list_send(self.target_system, 1)
+        self._mav.param_request_list_send(self.target_system, 1)
         deadline = time.monotonic() + timeout
         while not (self.parameter_count and len(self.parameters) >= self.parameter_count):
             if time.monotonic() > deadline:
@@ -247,7 +250,7 @@ class OffboardClient:
             if now > deadline:
                 raise TimeoutError(f"no PARAM_VALUE for {name}")
             if now - resend > 0.5:  # UDP: repeat until answered, as ground stations do
-                self.link.mav.param_set_send(self.target_system, 1, name.encode(), value, mavlink.MAV_PARAM_TYPE_REAL32)
+                self._mav.param_set_send(self.target_system, 1, name.encode(), value, mavlink.MAV_PARAM_TYPE_REAL32)
                 resend = now
             self.poll(0.05)
         return self.parameters[name]
@@ -264,22 +267,86 @@ class OffboardClient:
         v = frames.world_to_ned(velocity_world) if velocity_world is not None else np.zeros(3)
         a = frames.world_to_ned(accel_world) if accel_world is not None else np.zeros(3)
         mask = POSITION_VELOCITY_ACCEL if moving else POSITION_ONLY
-        self.link.mav.set_position_target_local_ned_send(self._time_boot_ms(), self.target_system, 1, mavlink.MAV_FRAME_LOCAL_NED, mask, *p, *v, *a, frames.yaw_to_ned(yaw_world), 0.0)
+        self._mav.set_position_target_local_ned_send(self._time_boot_ms(), self.target_system, 1, mavlink.MAV_FRAME_LOCAL_NED, mask, *p, *v, *a, frames.yaw_to_ned(yaw_world), 0.0)
 
     def send_attitude_thrust(self, R_world_body: np.ndarray, thrust_body: np.ndarray) -> None:
         """(b) Attitude (ENU ← FLU) and body thrust (FLU), normalised to the vehicle's total thrust, −1..1."""
         q = frames.quaternion_wxyz(frames.rotation_to_ned_frd(R_world_body))
-        self.link.mav.set_attitude_target_send(self._time_boot_ms(), self.target_system, 1, mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET, q, 0.0, 0.0, 0.0, 0.0, frames.body_to_frd(thrust_body))
+        self._mav.set_attitude_target_send(self._time_boot_ms(), self.target_system, 1, mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET, q, 0.0, 0.0, 0.0, 0.0, frames.body_to_frd(thrust_body))
 
     def send_body_wrench(self, wrench_body: np.ndarray) -> None:
         """(c) Body wrench (f, τ) about the body origin, body FLU [N, N·m]."""
-        self.link.mav.body_wrench_setpoint_send(self._time_boot_ms(), self.target_system, 1, frames.body_to_frd(wrench_body[:3]), frames.body_to_frd(wrench_body[3:]))
+        self._mav.body_wrench_setpoint_send(self._time_boot_ms(), self.target_system, 1, frames.body_to_frd(wrench_body[:3]), frames.body_to_frd(wrench_body[3:]))
 
     def send_rotor_controls(self, controls: np.ndarray) -> None:
         """(d) Rotor commands, each 0..1 of its maximum thrust (rotors 1–6, actuator group 0)."""
         values = np.zeros(8)
         values[: len(controls)] = controls
-        self.link.mav.set_actuator_control_target_send(int(time.monotonic() * 1e6), 0, self.target_system, 1, values)
+        self._mav.set_actuator_control_target_send(int(time.monotonic() * 1e6), 0, self.target_system, 1, values)
 
     def close(self) -> None:
         self.link.close()
+
+
+class _LockedSender:
+    """``client._mav.x_send(...)``: the dialect's sender ``x_send`` under the endpoint's send lock."""
+
+    def __init__(self, link: MavlinkEndpoint) -> None:
+        self._link = link
+
+    def __getattr__(self, name: str):
+        method = getattr(self._link.mav, name)
+
+        def locked(*args, **kwargs):
+            with self._link.locked():
+                return method(*args, **kwargs)
+
+        return locked
+
+
+class SetpointStream:
+    """Re-sends the latest setpoint at a fixed rate from a background thread, as offboard SDKs do
+    (PX4 wants more than 2 Hz before and during OFFBOARD; MAVSDK streams at 20 Hz).
+
+    ``stream.set(client.send_body_wrench, wrench)`` replaces what is streamed; ``None`` pauses.
+
+    Args:
+        rate: setpoints per second, 20–500 Hz.
+    """
+
+    def __init__(self, rate: float) -> None:
+        if not 20.0 <= rate <= 500.0:
+            raise ValueError(f"setpoint rate must be 20–500 Hz, got {rate}")
+        self.period = 1.0 / rate
+        self.sent = 0
+        self._setpoint = None
+        self._lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="setpoint-stream", daemon=True)
+
+    def set(self, send: Callable | None, *args) -> None:
+        with self._lock:
+            self._setpoint = None if send is None else (send, args)
+
+    def _run(self) -> None:
+        next_send = time.monotonic()
+        while not self._stop.is_set():
+            with self._lock:
+                setpoint = self._setpoint
+            if setpoint is not None:
+                send, args = setpoint
+                send(*args)
+                self.sent += 1
+            next_send += self.period
+            delay = next_send - time.monotonic()
+            if delay < -self.period:  # fell behind (a busy machine): no burst to catch up
+                next_send, delay = time.monotonic(), 0.0
+            self._stop.wait(max(delay, 0.0))
+
+    def __enter__(self) -> "SetpointStream":
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)

@@ -105,8 +105,8 @@ class ArmState:
     acceleration: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        n = np.shape(self.position)
-        if np.shape(self.velocity) != n or np.shape(self.wrench_ext_tool) != (6,):
+        n = getattr(self.position, "shape", None)
+        if n is None or getattr(self.velocity, "shape", None) != n or getattr(self.wrench_ext_tool, "shape", None) != (6,):
             raise ShapeError(f"ArmState: position and velocity must match and wrench be (6,), got {n}, {np.shape(self.velocity)}, {np.shape(self.wrench_ext_tool)}")
 
 

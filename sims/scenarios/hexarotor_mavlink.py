@@ -43,11 +43,13 @@ def free_udp_port() -> int:
 
 
 @contextlib.contextmanager
-def vehicle_process(port: int, *, scene: str = "wall", lockstep: bool = True, max_wall_time: float = 300.0) -> Iterator[subprocess.Popen]:
+def vehicle_process(port: int, *, scene: str = "wall", lockstep: bool = True, max_wall_time: float = 300.0, spin: bool = False) -> Iterator[subprocess.Popen]:
     """``interact vehicle`` on udpin:127.0.0.1:``port`` as a child process, always stopped on exit."""
     command = [sys.executable, "-m", "sims.cli", "vehicle", "--mavlink", f"udpin:127.0.0.1:{port}", "--scene", scene, "--max-wall-time", str(max_wall_time)]
     if lockstep:
         command.append("--lockstep")
+    if spin:
+        command.append("--spin")
     process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
         yield process
