@@ -97,44 +97,42 @@ def vehicle_command(address: str, lockstep: bool, scene: str, signing_key: str |
         vehicle.close()
 
 
-@main.command("px4-bridge")
-@click.option("--port", type=click.IntRange(1, 65535), default=4560, show_default=True, help="TCP port PX4 connects to (4560 + instance).")
-@click.option("--scene", type=click.Choice(["open", "wall"]), default="open", show_default=True)
-@click.option("--max-wall-time", type=click.FloatRange(min=0.0, min_open=True), default=None, help="Stop after this many seconds of wall time.")
-def px4_bridge_command(port: int, scene: str, max_wall_time: float | None) -> None:
-    """Physics for real PX4 SITL (simulator_mavlink): start this first, then PX4 (see sims.px4_bridge)."""
+def _serve(bridge, listening: str, max_wall_time: float | None) -> None:
     import math
 
-    from sims.px4_bridge import Px4Bridge
-
-    bridge = Px4Bridge(port, scene=scene)
-    click.echo(f"px4-bridge: listening on tcp 127.0.0.1:{port}; start PX4 with the airframe from `interact sitl-files`", err=True)
+    click.echo(listening, err=True)
     try:
         bridge.serve(max_wall_time=max_wall_time or math.inf)
     except KeyboardInterrupt:
         pass
     finally:
         bridge.close()
+
+
+_SCENE = click.option("--scene", type=click.Choice(["open", "wall"]), default="open", show_default=True, help="Open air, or a wall at x = 2 m.")
+_MAX_WALL_TIME = click.option("--max-wall-time", type=click.FloatRange(min=0.0, min_open=True), default=None, help="Stop after this many seconds of wall time.")
+
+
+@main.command("px4-bridge")
+@click.option("--port", type=click.IntRange(1, 65535), default=4560, show_default=True, help="TCP port PX4 connects to (4560 + instance).")
+@_SCENE
+@_MAX_WALL_TIME
+def px4_bridge_command(port: int, scene: str, max_wall_time: float | None) -> None:
+    """Physics for real PX4 SITL (simulator_mavlink): start this first, then PX4 (see sims.px4_bridge)."""
+    from sims.px4_bridge import Px4Bridge
+
+    _serve(Px4Bridge(port, scene=scene), f"px4-bridge: listening on tcp 127.0.0.1:{port}; start PX4 with the airframe from `interact sitl-files`", max_wall_time)
 
 
 @main.command("ardupilot-bridge")
 @click.option("--port", type=click.IntRange(1, 65535), default=9002, show_default=True, help="UDP port ArduPilot's JSON backend sends to.")
-@click.option("--scene", type=click.Choice(["open", "wall"]), default="open", show_default=True)
-@click.option("--max-wall-time", type=click.FloatRange(min=0.0, min_open=True), default=None, help="Stop after this many seconds of wall time.")
+@_SCENE
+@_MAX_WALL_TIME
 def ardupilot_bridge_command(port: int, scene: str, max_wall_time: float | None) -> None:
     """Physics for real ArduPilot SITL (the JSON backend, see sims.ardupilot_bridge)."""
-    import math
-
     from sims.ardupilot_bridge import ArduPilotBridge
 
-    bridge = ArduPilotBridge(port, scene=scene)
-    click.echo(f"ardupilot-bridge: listening on udp 127.0.0.1:{port}", err=True)
-    try:
-        bridge.serve(max_wall_time=max_wall_time or math.inf)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        bridge.close()
+    _serve(ArduPilotBridge(port, scene=scene), f"ardupilot-bridge: listening on udp 127.0.0.1:{port}", max_wall_time)
 
 
 @main.command("sitl-files")

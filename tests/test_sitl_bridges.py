@@ -4,6 +4,7 @@ user flies the MuJoCo hexarotor with."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import socket
 import threading
@@ -32,6 +33,21 @@ def model() -> HexarotorModel:
     return HexarotorModel.load()
 
 
+@contextlib.contextmanager
+def serving(bridge, *peers):
+    """The bridge serving in a thread; it, its thread and the peers are stopped on exit."""
+    thread = threading.Thread(target=bridge.serve, kwargs={"max_wall_time": 60.0}, daemon=True)
+    thread.start()
+    try:
+        yield
+    finally:
+        bridge.stop()
+        thread.join(timeout=5.0)
+        for peer in peers:
+            peer.close()
+        bridge.close()
+
+
 def _hover_fraction(model: HexarotorModel, scale: float) -> np.ndarray:
     force = np.array((0.0, 0.0, scale * model.mass * G))  # through the centre of mass: no torque about it
     wrench = np.concatenate((force, np.cross(model.body.com_body, force)))
@@ -53,10 +69,8 @@ def _receive(peer: MavlinkEndpoint, kind: str, timeout: float = 2.0):
 def test_px4_bridge_free_runs_then_locksteps_on_actuator_messages(model) -> None:
     port = _free_port(socket.SOCK_STREAM)
     bridge = Px4Bridge(port, noise_seed=None)
-    thread = threading.Thread(target=bridge.serve, kwargs={"max_wall_time": 60.0}, daemon=True)
-    thread.start()
     peer = MavlinkEndpoint(f"tcp:127.0.0.1:{port}", system_id=1, component_id=1)  # PX4 is the TCP client
-    try:
+    with serving(bridge, peer):
         # Free run: sensors at 250 Hz of sim time, specific force at rest, PX4's field mask, sensor id 0.
         first = _receive(peer, "HIL_SENSOR")
         second = _receive(peer, "HIL_SENSOR")
@@ -81,20 +95,13 @@ def test_px4_bridge_free_runs_then_locksteps_on_actuator_messages(model) -> None
             sensor = _receive(peer, "HIL_SENSOR")
         assert sensor.zacc == pytest.approx(-1.2 * G, rel=0.03)
         assert bridge.sim.T_world_body.translation[2] - z0 > 0.5 * 0.2 * G * 0.5**2  # climbed (lift-off takes a moment)
-    finally:
-        bridge.stop()
-        thread.join(timeout=5.0)
-        peer.close()
-        bridge.close()
 
 
 def test_px4_bridge_gps_and_ground_truth_agree(model) -> None:
     port = _free_port(socket.SOCK_STREAM)
     bridge = Px4Bridge(port, noise_seed=None, start_xy=(3.0, 4.0))
-    thread = threading.Thread(target=bridge.serve, kwargs={"max_wall_time": 30.0}, daemon=True)
-    thread.start()
     peer = MavlinkEndpoint(f"tcp:127.0.0.1:{port}", system_id=1, component_id=1)
-    try:
+    with serving(bridge, peer):
         gps = _receive(peer, "HIL_GPS")
         truth = _receive(peer, "HIL_STATE_QUATERNION")
         assert gps.fix_type == 3 and gps.satellites_visible >= 6
@@ -105,11 +112,6 @@ def test_px4_bridge_gps_and_ground_truth_agree(model) -> None:
         assert (truth.lat, truth.lon) == (gps.lat, gps.lon)
         q = np.array(truth.attitude_quaternion)
         assert abs(q[0]) == pytest.approx(np.sqrt(0.5), abs=1e-3)  # facing east: NED yaw 90°
-    finally:
-        bridge.stop()
-        thread.join(timeout=5.0)
-        peer.close()
-        bridge.close()
 
 
 # ------------------------------------------------------------------------------------ ArduPilot
@@ -152,10 +154,8 @@ def _pwm_for(thrust_fraction: np.ndarray) -> np.ndarray:
 def test_ardupilot_bridge_json_protocol(model) -> None:
     port = _free_port(socket.SOCK_DGRAM)
     bridge = ArduPilotBridge(port, noise_seed=None)
-    thread = threading.Thread(target=bridge.serve, kwargs={"max_wall_time": 60.0}, daemon=True)
-    thread.start()
     peer = ArduPilotPeer(port)
-    try:
+    with serving(bridge, peer):
         idle = [1000] * 6
         first = _state(peer.exchange(1, idle))
         assert set(first) >= {"timestamp", "imu", "position", "velocity", "quaternion"}
@@ -178,11 +178,6 @@ def test_ardupilot_bridge_json_protocol(model) -> None:
         while bridge.malformed == 0 and time.monotonic() < deadline:
             time.sleep(0.01)
         assert bridge.malformed == 1
-    finally:
-        bridge.stop()
-        thread.join(timeout=5.0)
-        peer.close()
-        bridge.close()
 
 
 def test_pwm_to_thrust_matches_ardupilot_curve(model) -> None:
