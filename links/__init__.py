@@ -1,5 +1,2 @@
-"""Layer 3: transports and codecs that move the core's types (MAVLink, Zenoh).
-
-Nothing here knows MuJoCo. The adapters are tracked in their own issues (MAVLink, Zenoh) and
-land in this package; until then it holds no code.
-"""
+"""Layer 3: transports and codecs that move the core's types. :mod:`links.mavlink` is MAVLink 2;
+Zenoh comes in its own issue. Nothing here knows MuJoCo."""

@@ -146,6 +146,8 @@ class StandInVehicle:
         self._next_send = {name: 0.0 for name in self._intervals}
         self.refused_setpoints = 0
         """Setpoints refused (NaN, out of range, wrong target): each also sent as STATUSTEXT."""
+        self.failed_messages = 0
+        """Messages whose handling failed (reported by STATUSTEXT and dropped)."""
         self.thrust_command = np.zeros(self.model.rotor_count)
         self._stopping = False
 
@@ -332,7 +334,12 @@ class StandInVehicle:
             if m.coordinate_frame != mavlink.MAV_FRAME_LOCAL_NED:
                 raise ValueError(f"frame {m.coordinate_frame} unsupported")
             mask = m.type_mask
-            position_ignored, velocity_ignored = mask & 0b111 == 0b111, mask & 0b111000 == 0b111000
+            if mask & mavlink.POSITION_TARGET_TYPEMASK_FORCE_SET:
+                raise ValueError("force setpoints unsupported")
+            groups = [(mask >> shift) & 0b111 for shift in (0, 3, 6)]
+            if any(group not in (0, 0b111) for group in groups):
+                raise ValueError("partial x/y/z masks unsupported")
+            position_ignored, velocity_ignored = groups[0] == 0b111, groups[1] == 0b111
             if position_ignored and velocity_ignored:
                 raise ValueError("neither position nor velocity")
             position = None if position_ignored else frames.ned_to_world(_finite_vector("position", (m.x, m.y, m.z)))
@@ -343,6 +350,8 @@ class StandInVehicle:
         if kind == "SET_ATTITUDE_TARGET":
             if not m.type_mask & mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET:
                 raise ValueError("collective thrust unsupported: set thrust_body")
+            if m.type_mask & mavlink.ATTITUDE_TARGET_TYPEMASK_ATTITUDE_IGNORE:
+                raise ValueError("attitude must be given with thrust_body")
             thrust = _finite_vector("thrust_body", m.thrust_body)
             if np.max(np.abs(thrust)) > 1.0:
                 raise ValueError("thrust_body outside -1..1")
@@ -365,7 +374,11 @@ class StandInVehicle:
 
     def _command(self, m) -> None:
         command, result = m.command, mavlink.MAV_RESULT_ACCEPTED
-        if command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
+        used = _USED_PARAMS.get(command, ())
+        if any(not math.isfinite(getattr(m, f"param{i}")) for i in used):
+            result = mavlink.MAV_RESULT_DENIED  # MAVLink's NaN means "unset": not for a parameter these commands need
+            self._status(mavlink.MAV_SEVERITY_WARNING, f"Command {command}: parameter not finite")
+        elif command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
             force = int(round(m.param2)) == FORCE_ARM
             if m.param1 >= 0.5:
                 if not (self.landed or force):
@@ -387,10 +400,15 @@ class StandInVehicle:
             if not self.armed:
                 result = mavlink.MAV_RESULT_DENIED
             else:
-                altitude = self.parameters["MIS_TAKEOFF_ALT"].value if math.isnan(m.param7) else m.param7 - HOME[2]
-                self._capture_hold()
-                self._takeoff_target = np.array((self._hold.position[0], self._hold.position[1], altitude))
-                self._set_mode(px4.encode(px4.MainMode.AUTO, px4.AutoMode.TAKEOFF))
+                altitude = self.parameters["MIS_TAKEOFF_ALT"].value if math.isnan(m.param7) else m.param7 - HOME[2]  # param7: AMSL
+                limits = self.parameters["MIS_TAKEOFF_ALT"]
+                if not (math.isfinite(altitude) and limits.minimum <= altitude <= limits.maximum):
+                    result = mavlink.MAV_RESULT_DENIED
+                    self._status(mavlink.MAV_SEVERITY_WARNING, f"Takeoff altitude {altitude:.1f} m above home refused")
+                else:
+                    self._capture_hold()
+                    self._takeoff_target = np.array((self._hold.position[0], self._hold.position[1], altitude))
+                    self._set_mode(px4.encode(px4.MainMode.AUTO, px4.AutoMode.TAKEOFF))
         elif command == mavlink.MAV_CMD_NAV_LAND:
             self._begin_land()
         elif command == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
@@ -476,7 +494,7 @@ class StandInVehicle:
     def _send_once(self, message_id: int) -> bool:
         name = _message_name(message_id)
         if name == "AUTOPILOT_VERSION":
-            capabilities = mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED | mavlink.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET | mavlink.MAV_PROTOCOL_CAPABILITY_COMMAND_INT | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
+            capabilities = mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2 | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED | mavlink.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET | mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
             self.link.mav.autopilot_version_send(capabilities, (1 << 24) | (16 << 16), 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 0)
             return True
         if name in DEFAULT_INTERVALS:
@@ -526,12 +544,12 @@ class StandInVehicle:
         elif name in ("GLOBAL_POSITION_INT", "GPS_RAW_INT"):
             r = self.sensors.read(state, self.time)
             if name == "GLOBAL_POSITION_INT":
-                heading = math.degrees(math.atan2(snapshot.R_ned[1, 0], snapshot.R_ned[0, 0])) % 360.0
-                mav.global_position_int_send(self._time_boot_ms(), int(round(r.latitude * 1e7)), int(round(r.longitude * 1e7)), int(r.altitude_amsl * 1e3), int(T.translation[2] * 1e3), *(int(round(v * 100)) for v in r.velocity_ned), int(heading * 100))
+                heading = math.degrees(math.atan2(snapshot.R_ned[1, 0], snapshot.R_ned[0, 0]))
+                mav.global_position_int_send(self._time_boot_ms(), int(round(r.latitude * 1e7)), int(round(r.longitude * 1e7)), int(r.altitude_amsl * 1e3), int(T.translation[2] * 1e3), *(int(round(v * 100)) for v in r.velocity_ned), _centidegrees(heading))
             else:
                 speed = float(np.hypot(r.gps_velocity_ned[0], r.gps_velocity_ned[1]))
-                course = math.degrees(math.atan2(r.gps_velocity_ned[1], r.gps_velocity_ned[0])) % 360.0
-                mav.gps_raw_int_send(self._time_usec(), mavlink.GPS_FIX_TYPE_3D_FIX, int(round(r.latitude * 1e7)), int(round(r.longitude * 1e7)), int(r.altitude_amsl * 1e3), 80, 120, int(speed * 100), int(course * 100), 12)
+                course = math.degrees(math.atan2(r.gps_velocity_ned[1], r.gps_velocity_ned[0]))
+                mav.gps_raw_int_send(self._time_usec(), mavlink.GPS_FIX_TYPE_3D_FIX, int(round(r.latitude * 1e7)), int(round(r.longitude * 1e7)), int(r.altitude_amsl * 1e3), 80, 120, int(speed * 100), _centidegrees(course), 12)
         elif name == "ACTUATOR_OUTPUT_STATUS":
             outputs = list(state.thrusts / self.model.thrust_max) + [0.0] * (32 - self.model.rotor_count)
             mav.actuator_output_status_send(self._time_usec(), (1 << self.model.rotor_count) - 1, outputs)
@@ -556,13 +574,21 @@ class StandInVehicle:
             message = self.link.receive(0.0 if spin else max(0.0, next_tick - time.monotonic()))
             if message is None and spin and time.monotonic() < next_tick:
                 continue
-            if message is not None:
-                if self.handle(message) and self.lockstep:
-                    self._step_and_report()
-                    next_tick = time.monotonic() + LOCKSTEP_GRACE
-                continue
-            self._step_and_report()
-            next_tick = max(next_tick + CONTROL_PERIOD, time.monotonic() - 0.05)  # late: catch up, but no long burst
+            if message is not None and self._handle_safely(message) and self.lockstep:
+                self._step_and_report()
+                next_tick = time.monotonic() + LOCKSTEP_GRACE
+            elif time.monotonic() >= next_tick:  # the clock's own tick (a stream of other messages cannot stop it)
+                self._step_and_report()
+                next_tick = max(next_tick + CONTROL_PERIOD, time.monotonic() - 0.05)  # late: catch up, but no long burst
+
+    def _handle_safely(self, message) -> bool:
+        """:meth:`handle`, with any failure on a message reported and counted, never fatal."""
+        try:
+            return self.handle(message)
+        except Exception as error:  # noqa: BLE001 — one bad message must not stop the vehicle
+            self.failed_messages += 1
+            self._status(mavlink.MAV_SEVERITY_ERROR, f"{message.get_type()} dropped: {type(error).__name__}"[:50])
+            return False
 
     def stop(self) -> None:
         """Make :meth:`run` return (from another thread)."""
@@ -611,6 +637,20 @@ def _tool_wrench_in_body_axes(model: HexarotorModel, wrench_tool: np.ndarray) ->
 
 def _level_with_yaw(R: np.ndarray) -> np.ndarray:
     return pin.rpy.rpyToMatrix(0.0, 0.0, math.atan2(R[1, 0], R[0, 0]))
+
+
+def _centidegrees(degrees: float) -> int:
+    """An angle as MAVLink's 0..35999 cdeg."""
+    return int(round(degrees * 100)) % 36000
+
+
+# Parameters each command reads, which must then be finite (NaN is MAVLink's "unset").
+_USED_PARAMS = {
+    mavlink.MAV_CMD_COMPONENT_ARM_DISARM: (1, 2),
+    mavlink.MAV_CMD_DO_SET_MODE: (1, 2, 3),
+    mavlink.MAV_CMD_SET_MESSAGE_INTERVAL: (1, 2),
+    mavlink.MAV_CMD_REQUEST_MESSAGE: (1,),
+}
 
 
 def _finite_vector(name: str, values) -> np.ndarray:

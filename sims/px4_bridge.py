@@ -34,9 +34,10 @@ from sims.hexarotor_sensors import HexSensors
 PHYSICS_PERIOD = 0.004  # [s] per actuator message in lockstep (PX4's 250 Hz)
 GPS_PERIOD = 0.1  # [s]
 STATE_PERIOD = 0.02  # [s] HIL_STATE_QUATERNION
-FIELDS_UPDATED = 0x1BFF  # accel, gyro, mag, abs pressure, diff pressure, pressure alt, temperature, …
+FIELDS_UPDATED = 0x1BFF  # what PX4 expects: accel, gyro, mag, abs pressure, pressure alt, temperature (no diff pressure)
 ARMED = 128  # HIL_ACTUATOR_CONTROLS.mode: MAV_MODE_FLAG_SAFETY_ARMED
 LOCKSTEP = 1  # HIL_ACTUATOR_CONTROLS.flags bit 0
+PX4_GONE_AFTER = 2.0  # [s] of wall time without an actuator message in lockstep: PX4 stopped; wait for the next
 
 
 class Px4Bridge:
@@ -50,20 +51,37 @@ class Px4Bridge:
 
     def __init__(self, port: int = 4560, *, scene: str = "open", noise_seed: int | None = 0, start_xy=(0.0, 0.0)) -> None:
         self.model = HexarotorModel.load()
-        surface = wall(2.0) if scene == "wall" else None
-        self.sim = HexSim(build_hexarotor_model(surface), pin.SE3(np.eye(3), np.array((start_xy[0], start_xy[1], 0.3))))
+        self._scene, self._start_xy, self._noise_seed = scene, start_xy, noise_seed
+        self.link = MavlinkEndpoint(f"tcpin:127.0.0.1:{port}", system_id=1, component_id=mavlink.MAV_COMP_ID_ALL)
+        self.actuator_messages = 0
+        self.restarts = 0
+        """Times PX4 went away in lockstep and the bridge started over for the next one."""
+        self._stopping = False
+        self._reset()
+
+    def _reset(self) -> None:
+        """A vehicle at rest on its landing gear, sim time 0, free-running (before PX4's first actuator message)."""
+        surface = wall(2.0) if self._scene == "wall" else None
+        self.sim = HexSim(build_hexarotor_model(surface), pin.SE3(np.eye(3), np.array((self._start_xy[0], self._start_xy[1], 0.3))))
         for _ in range(int(1.0 / PHYSICS_PERIOD)):  # come to rest on the landing gear
             self.sim.step(np.zeros(6), PHYSICS_PERIOD)
         self.sim.data.time = 0.0
-        self.sensors = HexSensors(self.model, noise_seed=noise_seed)
-        self.link = MavlinkEndpoint(f"tcpin:127.0.0.1:{port}", system_id=1, component_id=mavlink.MAV_COMP_ID_ALL)
+        self.sensors = HexSensors(self.model, noise_seed=self._noise_seed)
         self.lockstep = False
         """True once PX4 sent an actuator message with the lockstep flag."""
-        self.actuator_messages = 0
         self._next_gps = 0.0
         self._next_state = 0.0
         self._free_run_thrusts = np.zeros(self.model.rotor_count)
-        self._stopping = False
+        self._last_actuator = time.monotonic()
+
+    def _await_next_px4(self) -> None:
+        """PX4 stopped (pymavlink's tcpin does not notice a closed peer): drop it and start over."""
+        connection = self.link.connection
+        if connection.port is not None:
+            connection.port.close()
+            connection.port, connection.fd = None, connection.listen.fileno()
+        self._reset()
+        self.restarts += 1
 
     def thrusts(self, message) -> np.ndarray:
         """Rotor thrusts [N] for a HIL_ACTUATOR_CONTROLS: zero unless armed; controls clipped to 0..1."""
@@ -104,12 +122,16 @@ class Px4Bridge:
             if message is not None:
                 if message.get_type() == "HIL_ACTUATOR_CONTROLS":
                     self.actuator_messages += 1
+                    self._last_actuator = time.monotonic()
                     self.lockstep = self.lockstep or bool(message.flags & LOCKSTEP)
                     if self.lockstep:
                         self.step(self.thrusts(message))
                     else:
                         self._free_run_thrusts = self.thrusts(message)
                 continue
+            if self.lockstep and time.monotonic() - self._last_actuator > PX4_GONE_AFTER:
+                self._await_next_px4()
+                next_tick = time.monotonic()
             if not self.lockstep and time.monotonic() >= next_tick:
                 self.step(self._free_run_thrusts)
                 next_tick = max(next_tick + PHYSICS_PERIOD, time.monotonic() - 0.05)

@@ -274,3 +274,35 @@ def test_setpoint_stream_keeps_offboard_alive_and_its_end_fails_safe() -> None:
         thread.join(timeout=5.0)
         client.close()
         vehicle.close()
+
+
+def test_malformed_commands_and_setpoints_are_answered_not_fatal(harness) -> None:
+    """NaN where a command needs a number, an AMSL takeoff altitude given as relative, partial or
+    force type masks: each gets its refusal, and the vehicle keeps serving."""
+    client = harness.client()
+    for command, params in ((mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (math.nan,)), (mavlink.MAV_CMD_DO_SET_MODE, (1, math.nan, 0)), (mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, (mavlink.MAVLINK_MSG_ID_ODOMETRY, math.nan)), (mavlink.MAV_CMD_REQUEST_MESSAGE, (math.inf,))):
+        with pytest.raises(CommandError) as refused:
+            client.command(command, *params)
+        assert refused.value.result == mavlink.MAV_RESULT_DENIED
+    client.arm()
+    with pytest.raises(CommandError):
+        client.takeoff(altitude_amsl=2.0)  # 486 m below home
+    masks = (0b110, mavlink.POSITION_TARGET_TYPEMASK_FORCE_SET)  # ignore x and y only; forces
+    for mask in masks:
+        client.link.mav.set_position_target_local_ned_send(0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, mask, 0, 0, -1, 0, 0, 0, 0, 0, 0, 0, 0)
+    deadline = time.monotonic() + 3.0
+    while harness.vehicle.refused_setpoints < len(masks) and time.monotonic() < deadline:
+        client.poll(0.05)
+    assert harness.vehicle.refused_setpoints == len(masks) and harness.vehicle.failed_messages == 0
+    client.takeoff()  # and it still flies
+    assert px4.name(harness.vehicle.custom_mode) == "AUTO.TAKEOFF"
+
+
+def test_client_drops_telemetry_with_an_invalid_quaternion(harness) -> None:
+    client = harness.client()
+    craft = _craft(client)
+    before = craft.state.T_world_body.copy()
+    bad = mavlink.MAVLink_odometry_message(int(1e9), mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_BODY_FRD, 0, 0, 0, [math.nan, 0, 0, 0], 0, 0, 0, 0, 0, 0, [math.nan] * 21, [math.nan] * 21, 0, 0, 0)
+    bad._header = mavlink.MAVLink_header(bad.id, srcSystem=1, srcComponent=1)
+    client._absorb(bad)
+    assert client.invalid_messages == 1 and client.telemetry.T_world_body.isApprox(before) and client.telemetry.time < 1e3

@@ -243,3 +243,28 @@ def test_shipped_sitl_files_are_the_generated_ones(tmp_path, model) -> None:
     for path in sitl_files.write(tmp_path, model):
         relative = path.relative_to(tmp_path)
         assert (shipped / relative).read_text() == path.read_text(), f"sitl/{relative} is stale: run `interact sitl-files --out sitl`"
+
+
+def test_px4_bridge_starts_over_when_px4_goes_away(model) -> None:
+    """PX4 stops in lockstep (pymavlink's tcpin cannot tell): after PX4_GONE_AFTER the bridge drops
+    the connection, resets, and a restarted PX4 gets free-run sensors from t = 0 again."""
+    port = _free_port(socket.SOCK_STREAM)
+    bridge = Px4Bridge(port, noise_seed=None)
+    first = MavlinkEndpoint(f"tcp:127.0.0.1:{port}", system_id=1, component_id=1)
+    with serving(bridge):
+        _receive(first, "HIL_SENSOR")
+        for _ in range(10):
+            first.mav.hil_actuator_controls_send(0, np.zeros(16), 0, LOCKSTEP)
+            _receive(first, "HIL_SENSOR")
+        assert bridge.lockstep
+        first.close()
+        deadline = time.monotonic() + 6.0
+        while bridge.restarts == 0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert bridge.restarts == 1 and not bridge.lockstep
+        second = MavlinkEndpoint(f"tcp:127.0.0.1:{port}", system_id=1, component_id=1)
+        try:
+            sensor = _receive(second, "HIL_SENSOR")
+            assert sensor.time_usec < 1_000_000  # a fresh clock
+        finally:
+            second.close()

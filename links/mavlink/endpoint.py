@@ -79,13 +79,20 @@ class MavlinkEndpoint:
             self.connection.mav.send(message)
 
     def receive(self, timeout: float = 0.0):
-        """The next valid message, or None when none arrives within ``timeout`` seconds."""
+        """The next valid message, or None when none arrives within ``timeout`` seconds.
+
+        The wait happens outside the send lock; the parse (which updates the signing state) inside it.
+        """
         deadline = time.monotonic() + timeout
         while True:
-            remaining = deadline - time.monotonic()
-            message = self.connection.recv_match(blocking=remaining > 0, timeout=max(remaining, 0.0))
+            with self._send_lock:
+                message = self.connection.recv_match(blocking=False)
             if message is None:
-                return None
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return None
+                self.connection.select(remaining)
+                continue
             if message.get_type() == "BAD_DATA":
                 if not _is_noise_or_signature(message):  # signature refusals are counted by the policy
                     self.malformed += 1

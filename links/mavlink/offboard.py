@@ -95,6 +95,8 @@ class OffboardClient:
         self.parameters: dict[str, float] = {}
         """PARAM_VALUEs received, by name."""
         self.parameter_count = 0
+        self.invalid_messages = 0
+        """Telemetry messages dropped because a value was not finite (the last valid state is kept)."""
         self._boot = time.monotonic()
         self._last_heartbeat_sent = -math.inf
 
@@ -120,13 +122,23 @@ class OffboardClient:
             t.armed = bool(m.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
             t.custom_mode, t.heartbeat_time = m.custom_mode, time.monotonic()
         elif kind == "ODOMETRY":
-            R = frames.rotation_from_ned_frd(frames.rotation_from_wxyz(np.asarray(m.q)))
-            t.T_world_body = pin.SE3(R, frames.ned_to_world(np.array((m.x, m.y, m.z))))
-            t.twist_body = np.concatenate((frames.frd_to_body(np.array((m.vx, m.vy, m.vz))), frames.frd_to_body(np.array((m.rollspeed, m.pitchspeed, m.yawspeed)))))
+            position, velocity, rates = np.array((m.x, m.y, m.z)), np.array((m.vx, m.vy, m.vz)), np.array((m.rollspeed, m.pitchspeed, m.yawspeed))
+            try:
+                R = frames.rotation_from_ned_frd(frames.rotation_from_wxyz(np.asarray(m.q)))  # NaN q: MAVLink's "invalid"
+            except ValueError:
+                R = None
+            if R is None or not np.all(np.isfinite(np.concatenate((position, velocity, rates)))):
+                self.invalid_messages += 1  # keep the last valid state; a law never sees NaN from here
+                return
+            t.T_world_body = pin.SE3(R, frames.ned_to_world(position))
+            t.twist_body = np.concatenate((frames.frd_to_body(velocity), frames.frd_to_body(rates)))
             t.time = m.time_usec * 1e-6
         elif kind == "TOOL_WRENCH":
-            t.wrench_tool = np.concatenate((frames.frd_to_body(np.asarray(m.force)), frames.frd_to_body(np.asarray(m.torque))))
-            t.wrench_time = m.time_usec * 1e-6
+            wrench = np.concatenate((frames.frd_to_body(np.asarray(m.force)), frames.frd_to_body(np.asarray(m.torque))))
+            if not np.all(np.isfinite(wrench)):
+                self.invalid_messages += 1
+                return
+            t.wrench_tool, t.wrench_time = wrench, m.time_usec * 1e-6
         elif kind == "EXTENDED_SYS_STATE":
             t.landed_state = m.landed_state
         elif kind == "COMMAND_ACK":
@@ -272,7 +284,8 @@ class OffboardClient:
     def send_attitude_thrust(self, R_world_body: np.ndarray, thrust_body: np.ndarray) -> None:
         """(b) Attitude (ENU ← FLU) and body thrust (FLU), normalised to the vehicle's total thrust, −1..1."""
         q = frames.quaternion_wxyz(frames.rotation_to_ned_frd(R_world_body))
-        self._mav.set_attitude_target_send(self._time_boot_ms(), self.target_system, 1, mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET, q, 0.0, 0.0, 0.0, 0.0, frames.body_to_frd(thrust_body))
+        mask = mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE | mavlink.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE
+        self._mav.set_attitude_target_send(self._time_boot_ms(), self.target_system, 1, mask, q, 0.0, 0.0, 0.0, 0.0, frames.body_to_frd(thrust_body))
 
     def send_body_wrench(self, wrench_body: np.ndarray) -> None:
         """(c) Body wrench (f, τ) about the body origin, body FLU [N, N·m]."""

@@ -15,6 +15,7 @@ import math
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 from typing import Callable, Iterator
 
@@ -50,7 +51,9 @@ def vehicle_process(port: int, *, scene: str = "wall", lockstep: bool = True, ma
         command.append("--lockstep")
     if spin:
         command.append("--spin")
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    log = tempfile.TemporaryFile()  # a file, not a pipe nobody reads: a chatty child can never block on it
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=log)
+    process.log = log
     try:
         yield process
     finally:
@@ -60,6 +63,7 @@ def vehicle_process(port: int, *, scene: str = "wall", lockstep: bool = True, ma
         except subprocess.TimeoutExpired:
             process.kill()
             process.wait(timeout=5.0)
+        log.close()
 
 
 class MavlinkWallVehicle:
@@ -178,7 +182,8 @@ def run_hex_mavlink_wall(options: RunOptions) -> ScenarioReport:
         finally:
             client.close()
         if process.poll() is not None:
-            raise RuntimeError(f"the vehicle process exited early: {process.stderr.read().decode()[-2000:]}")
+            process.log.seek(0)
+            raise RuntimeError(f"the vehicle process exited early: {process.log.read().decode()[-2000:]}")
     report.metrics += [
         Metric.at_most("force_rms_error_N", figures["force_rms_error"], 0.6, "N"),
         Metric.equal("contact_losses", figures["contact_losses"], 0.0),
