@@ -41,3 +41,9 @@ def test_core_does_not_import_mujoco_or_links() -> None:
     banned = {"mujoco", "zenoh", "pymavlink", "rerun", "click"}
     offenders = {str(p.relative_to(ROOT)): sorted(_imported_packages(p) & banned) for p in (ROOT / "interaction").rglob("*.py") if _imported_packages(p) & banned}
     assert not offenders, offenders
+
+
+def test_links_know_nothing_of_mujoco() -> None:
+    """Transports and codecs move the core's types; the simulator stays in sims/."""
+    offenders = {str(p.relative_to(ROOT)): sorted(_imported_packages(p) & {"mujoco", "rerun"}) for p in (ROOT / "links").rglob("*.py") if _imported_packages(p) & {"mujoco", "rerun"}}
+    assert not offenders, offenders
