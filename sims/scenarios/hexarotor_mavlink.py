@@ -17,7 +17,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from typing import Callable, Iterator
+from typing import TYPE_CHECKING, Callable, Iterator
 
 import numpy as np
 import pinocchio as pin
@@ -25,13 +25,13 @@ import pinocchio as pin
 from interaction import ToolState, WrenchCommand
 from interaction.trajectory import min_jerk
 from interaction.types import TaskDynamics
-from links.mavlink import px4
-from links.mavlink.endpoint import mavlink
-from links.mavlink.offboard import OffboardClient, Telemetry
 from platforms.hexarotor.flight_controller import FlightSetpoint
 from sims.report import Metric, ScenarioReport
 from sims.scenarios import RunOptions, register
 from sims.scenarios.hexarotor import HOVER, PERIOD, WALL_START_BODY, vehicle, wall_mission
+
+if TYPE_CHECKING:  # the link (and its 1.8 MB generated dialect) loads only when a MAVLink scenario runs
+    from links.mavlink.offboard import OffboardClient, Telemetry
 
 TAKEOFF_ALTITUDE = HOVER[2]  # [m] above home
 
@@ -134,6 +134,9 @@ class MavlinkWallVehicle:
 def take_off_into_offboard(client: OffboardClient) -> MavlinkWallVehicle:
     """Connect, ask for the per-tick state, arm, take off, and switch to OFFBOARD at the start of
     the wall task (streaming setpoints first, as PX4 requires)."""
+    from links.mavlink import px4
+    from links.mavlink.endpoint import mavlink
+
     client.connect(timeout=20.0)
     for message_id in (mavlink.MAVLINK_MSG_ID_ODOMETRY, mavlink.MAVLINK_MSG_ID_TOOL_WRENCH):
         client.set_message_interval(message_id, PERIOD)
@@ -154,6 +157,8 @@ def take_off_into_offboard(client: OffboardClient) -> MavlinkWallVehicle:
 
 
 def land_and_disarm(client: OffboardClient, craft: MavlinkWallVehicle) -> None:
+    from links.mavlink.endpoint import mavlink
+
     client.land(keep_alive=craft.hold)
     craft.wait_until(lambda t: t.landed_state == mavlink.MAV_LANDED_STATE_ON_GROUND, timeout=20.0)
     client.disarm(keep_alive=craft.hold)
@@ -172,6 +177,8 @@ def fly_wall_mission(client: OffboardClient, options: RunOptions, *, hold: float
 
 @register("hex-mavlink-wall", "SITL flight test: stand-in vehicle + offboard hybrid controller as two processes over MAVLink (lockstep): take off, touch the wall with 5 N, hold, slide, land")
 def run_hex_mavlink_wall(options: RunOptions) -> ScenarioReport:
+    from links.mavlink.offboard import OffboardClient
+
     report = ScenarioReport("hex-mavlink-wall")
     port = free_udp_port()
     started = time.monotonic()
