@@ -33,7 +33,7 @@ from sims.hexarotor_sensors import HexSensors
 
 PHYSICS_PERIOD = 0.004  # [s] per actuator message in lockstep (PX4's 250 Hz)
 GPS_PERIOD = 0.1  # [s]
-STATE_PERIOD = 0.02  # [s] HIL_STATE_QUATERNION
+STATE_PERIOD = PHYSICS_PERIOD  # [s] HIL_STATE_QUATERNION (ground truth) with every step, as PX4 asks for it at startup
 FIELDS_UPDATED = 0x1BFF  # what PX4 expects: accel, gyro, mag, abs pressure, pressure alt, temperature (no diff pressure)
 ARMED = 128  # HIL_ACTUATOR_CONTROLS.mode: MAV_MODE_FLAG_SAFETY_ARMED
 LOCKSTEP = 1  # HIL_ACTUATOR_CONTROLS.flags bit 0

@@ -268,3 +268,78 @@ def test_px4_bridge_starts_over_when_px4_goes_away(model) -> None:
             assert sensor.time_usec < 1_000_000  # a fresh clock
         finally:
             second.close()
+
+
+# ------------------------------------------------------------------------------------ closed loops
+
+
+def _enu_state(q_wxyz, position_ned, velocity_ned, rates_frd):
+    """(T_world_body, twist_body) in ENU/FLU from MAVLink's NED/FRD."""
+    import pinocchio as pin
+
+    from links.mavlink import frames
+
+    R = frames.rotation_from_ned_frd(frames.rotation_from_wxyz(np.asarray(q_wxyz)))
+    velocity_body = R.T @ frames.ned_to_world(np.asarray(velocity_ned))
+    return pin.SE3(R, frames.ned_to_world(np.asarray(position_ned))), np.concatenate((velocity_body, frames.frd_to_body(np.asarray(rates_frd))))
+
+
+def _hover_controller(model):
+    from platforms.hexarotor.flight_controller import FlightController, FlightGains, FlightSetpoint
+
+    controller = FlightController(model, period=0.004, gains=FlightGains(position=9.0, velocity=6.0, integral=2.0, attitude=150.0, rate=25.0))
+    return controller, FlightSetpoint(np.array((0.0, 0.0, 1.0)), np.eye(3))
+
+
+def test_a_px4_like_peer_flies_the_bridge_to_a_hover(model) -> None:
+    """Closed loop through the bridge: a peer flying on HIL_STATE_QUATERNION with the onboard
+    cascade and allocation, rotor commands back as HIL_ACTUATOR_CONTROLS in lockstep, reaches a
+    1 m hover — the actuator order, the thrust scale and the state's frames agree end to end."""
+    from sims.hexarotor_sensors import EARTH_RADIUS, HOME
+
+    port = _free_port(socket.SOCK_STREAM)
+    bridge = Px4Bridge(port, noise_seed=None)
+    peer = MavlinkEndpoint(f"tcp:127.0.0.1:{port}", system_id=1, component_id=1)
+    controller, setpoint = _hover_controller(model)
+    allocator = Allocator(model)
+    with serving(bridge, peer):
+        truth = _receive(peer, "HIL_STATE_QUATERNION")
+        for _ in range(int(8.0 / 0.004)):
+            north = np.radians(truth.lat * 1e-7 - HOME[0]) * EARTH_RADIUS
+            east = np.radians(truth.lon * 1e-7 - HOME[1]) * EARTH_RADIUS * np.cos(np.radians(HOME[0]))
+            down = -(truth.alt * 1e-3 - HOME[2])
+            T, twist = _enu_state(truth.attitude_quaternion, (north, east, down), np.array((truth.vx, truth.vy, truth.vz)) * 0.01, (truth.rollspeed, truth.pitchspeed, truth.yawspeed))
+            thrusts = allocator.allocate(controller.wrench(T, twist, setpoint)).thrusts
+            controls = np.zeros(16)
+            controls[:6] = thrusts / model.thrust_max
+            peer.mav.hil_actuator_controls_send(0, controls, ARMED, LOCKSTEP)
+            truth = _receive(peer, "HIL_STATE_QUATERNION")
+        position = bridge.sim.T_world_body.translation
+        tilt = np.degrees(np.arccos(min(1.0, bridge.sim.T_world_body.rotation[2, 2])))
+    assert abs(position[2] - 1.0) < 0.05 and np.hypot(position[0], position[1]) < 0.05 and tilt < 1.0
+
+
+def test_an_ardupilot_like_peer_flies_the_bridge_to_a_hover_through_the_6dof_mixer(model) -> None:
+    """Closed loop through the JSON backend with the shipped Lua mixer: the peer's body wrench (FRD
+    axes) goes through the mixer factors and ArduPilot's PWM curve (inverted) to pwm[0..5], and
+    the vehicle reaches a 1 m hover — mixer signs, motor order and the PWM curve agree end to end."""
+    port = _free_port(socket.SOCK_DGRAM)
+    bridge = ArduPilotBridge(port, noise_seed=None)
+    peer = ArduPilotPeer(port)
+    controller, setpoint = _hover_controller(model)
+    mixer = sitl_files.ardupilot_mixer(model)  # rows: motors; columns: roll, pitch, yaw, throttle, forward, right
+    D = np.diag((1.0, -1.0, -1.0))
+    A_frd = np.vstack((D @ model.allocation[:3], D @ model.allocation[3:]))
+    unscaled = np.linalg.inv(A_frd)[:, (3, 4, 5, 2, 0, 1)] * np.array((1, 1, 1, -1, 1, 1))
+    axis_scale = np.max(np.abs(unscaled), axis=0)  # what the per-axis normalisation divided by
+    with serving(bridge, peer):
+        state = _state(peer.exchange(1, [1000] * 6))
+        for frame in range(2, 2 + int(8.0 * 1200)):
+            T, twist = _enu_state(state["quaternion"], state["position"], state["velocity"], state["imu"]["gyro"])
+            wrench = controller.wrench(T, twist, setpoint)  # body FLU, about the body origin
+            f, tau = D @ wrench[:3], D @ wrench[3:]
+            axes = np.array((tau[0], tau[1], tau[2], -f[2], f[0], f[1]))  # roll, pitch, yaw, throttle (up), forward, right
+            fractions = mixer @ (axes * axis_scale) / model.thrust_max
+            state = _state(peer.exchange(frame, _pwm_for(np.clip(fractions, 0.0, 1.0))))
+        position = -np.array(state["position"])[2]
+    assert abs(position - 1.0) < 0.05 and np.hypot(*state["position"][:2]) < 0.05
