@@ -23,10 +23,12 @@ What it implements (PX4 behaviour where PX4 has one):
   home position, ACTUATOR_OUTPUT_STATUS, TOOL_WRENCH.
 * The PARAM protocol over the flight and interaction parameters (:data:`PARAMETERS`).
 * MAVLink 2 signing with ``--signing-key``: unsigned messages other than HEARTBEAT are refused.
-* Real time (paced by the wall clock) or lockstep: each received setpoint advances the simulation
-  by one control period and the per-tick telemetry follows at once, so a controller runs
-  deterministically and faster than real time; when no setpoint arrives for 0.1 s of wall time
-  the vehicle runs on in real time, so timeouts and failsafes still act if the controller dies.
+* Real time (paced by the wall clock) or lockstep: physics waits at t = 0 (telemetry flowing) for
+  the first setpoint; then each received setpoint advances the simulation by one control period
+  and the per-tick telemetry follows at once, so a controller runs deterministically (the same
+  setpoints give the same states, bit for bit) and faster than real time; when no setpoint
+  arrives for 0.5 s of wall time the vehicle runs on in real time, so timeouts and failsafes still
+  act if the controller dies.
 
 A lost ground station changes nothing: the vehicle keeps its mode (the offboard controller's
 setpoints, not GCS heartbeats, decide the offboard failsafe).
@@ -56,7 +58,7 @@ ROTOR_TIME_CONSTANT = 0.03  # [s], the MJCF's actuator filter
 FORCE_ARM = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 that forces the action
 PREARM_CHECK = 0x10000000  # MAV_SYS_STATUS_PREARM_CHECK
 WALL_X = 2.0  # [m], where the "wall" scene's wall stands (facing −x)
-LOCKSTEP_GRACE = 0.1  # [s] of wall time without a setpoint before lockstep runs on in real time
+LOCKSTEP_GRACE = 0.5  # [s] of wall time without a setpoint before lockstep runs on in real time (a controller that pauses longer loses determinism)
 OFFBOARD_MIN_RATE = 2.0  # [Hz], and for OFFBOARD_MIN_DURATION [s], before OFFBOARD is accepted
 OFFBOARD_MIN_DURATION = 1.0
 DEFAULT_INTERVALS = {  # [s]
@@ -142,14 +144,22 @@ class StandInVehicle:
         self._last_setpoint_sim = -math.inf  # sim time of the latest setpoint
         self._stream_start = math.inf  # sim time the current unbroken setpoint stream began
         self._failsafe_since: float | None = None
-        self._intervals = dict(DEFAULT_INTERVALS)
-        self._next_send = {name: 0.0 for name in self._intervals}
+        # Telemetry schedule in whole control periods (counted, not accumulated in floating point, so
+        # messages of one rate always go out on the same tick): every n-th telemetry tick from a phase.
+        self._every: dict[str, int | None] = {name: _periods(interval) for name, interval in DEFAULT_INTERVALS.items()}
+        self._phase = dict.fromkeys(DEFAULT_INTERVALS, 0)
+        self._telemetry_tick = 0
         self.refused_setpoints = 0
         """Setpoints refused (NaN, out of range, wrong target): each also sent as STATUSTEXT."""
         self.failed_messages = 0
         """Messages whose handling failed (reported by STATUSTEXT and dropped)."""
         self.thrust_command = np.zeros(self.model.rotor_count)
         self._stopping = False
+        self._held = lockstep
+        """Lockstep only: physics waits at t = 0 for the first setpoint, so a run is reproducible
+        from its first setpoint on, however long the controller took to connect."""
+        self.clock_ticks = 0
+        """Steps the wall clock drove (real time; in lockstep, after LOCKSTEP_GRACE without a setpoint)."""
 
     # ---------------------------------------------------------------------------------- physics
 
@@ -442,12 +452,12 @@ class StandInVehicle:
         if name not in DEFAULT_INTERVALS:
             return mavlink.MAV_RESULT_UNSUPPORTED
         if interval_us == 0:
-            self._intervals[name] = DEFAULT_INTERVALS[name]
+            self._every[name] = _periods(DEFAULT_INTERVALS[name])
         elif interval_us < 0:
-            self._intervals[name] = math.inf
+            self._every[name] = None
         else:
-            self._intervals[name] = max(interval_us * 1e-6, CONTROL_PERIOD)
-        self._next_send[name] = self.time
+            self._every[name] = _periods(interval_us * 1e-6)
+        self._phase[name] = self._telemetry_tick  # from the next telemetry tick on
         return mavlink.MAV_RESULT_ACCEPTED
 
     def _param_set(self, m) -> None:
@@ -479,17 +489,16 @@ class StandInVehicle:
         return int(self.time * 1e6)
 
     def send_telemetry(self) -> None:
-        """Send every message whose interval has elapsed (sim time), the most frequent first (a
-        lockstep controller waits for its per-tick state, not for the slower status messages)."""
+        """One telemetry tick: send every message whose period has come round, the most frequent
+        first (a lockstep controller waits for its per-tick state, not for the status messages)."""
         snapshot = None
-        now = self.time + 1e-9
-        for name, interval in sorted(self._intervals.items(), key=lambda item: item[1]):
-            if interval == math.inf or now < self._next_send[name]:
+        tick = self._telemetry_tick
+        self._telemetry_tick += 1
+        for name, every in sorted(self._every.items(), key=lambda item: item[1] or 1 << 30):
+            if every is None or (tick - self._phase[name]) % every:
                 continue
             snapshot = snapshot or _Snapshot(self.sim.state())
             self._send(name, snapshot)
-            following = self._next_send[name] + interval
-            self._next_send[name] = following if following > now else now + interval  # no bursts after a pause
 
     def _send_once(self, message_id: int) -> bool:
         name = _message_name(message_id)
@@ -568,17 +577,23 @@ class StandInVehicle:
         latency of an idle core (a few hundred µs on a virtual machine).
         """
         start = time.monotonic()
-        next_tick = start + (LOCKSTEP_GRACE if self.lockstep else CONTROL_PERIOD)
+        next_tick = start + CONTROL_PERIOD
         self._stopping = False
         while self.time < max_sim_time and time.monotonic() - start < max_wall_time and not self._stopping:
             message = self.link.receive(0.0 if spin else max(0.0, next_tick - time.monotonic()))
             if message is None and spin and time.monotonic() < next_tick:
                 continue
             if message is not None and self._handle_safely(message) and self.lockstep:
+                if self._held:  # the first setpoint: the simulation starts, from the settled state at t = 0
+                    self._held = False
                 self._step_and_report()
                 next_tick = time.monotonic() + LOCKSTEP_GRACE
             elif time.monotonic() >= next_tick:  # the clock's own tick (a stream of other messages cannot stop it)
-                self._step_and_report()
+                if self._held:
+                    self.send_telemetry()  # heartbeats and state flow; physics stays frozen
+                else:
+                    self.clock_ticks += 1
+                    self._step_and_report()
                 next_tick = max(next_tick + CONTROL_PERIOD, time.monotonic() - 0.05)  # late: catch up, but no long burst
 
     def _handle_safely(self, message) -> bool:
@@ -637,6 +652,11 @@ def _tool_wrench_in_body_axes(model: HexarotorModel, wrench_tool: np.ndarray) ->
 
 def _level_with_yaw(R: np.ndarray) -> np.ndarray:
     return pin.rpy.rpyToMatrix(0.0, 0.0, math.atan2(R[1, 0], R[0, 0]))
+
+
+def _periods(interval: float) -> int:
+    """An interval [s] in whole control periods (at least one)."""
+    return max(1, int(round(interval / CONTROL_PERIOD)))
 
 
 def _centidegrees(degrees: float) -> int:

@@ -306,3 +306,25 @@ def test_client_drops_telemetry_with_an_invalid_quaternion(harness) -> None:
     bad._header = mavlink.MAVLink_header(bad.id, srcSystem=1, srcComponent=1)
     client._absorb(bad)
     assert client.invalid_messages == 1 and client.telemetry.T_world_body.isApprox(before) and client.telemetry.time < 1e3
+
+
+def test_lockstep_is_deterministic() -> None:
+    """Two fresh lockstep vehicles fed the same setpoints report the same states, bit for bit."""
+    traces = []
+    for _ in range(2):
+        h = Harness()
+        try:
+            client = h.client()
+            craft = _craft(client)
+            client.arm(keep_alive=craft.hold)
+            client.takeoff(keep_alive=craft.hold)
+            trace = []
+            for _ in range(400):
+                craft.hold()
+                trace.append((craft.state.time, *craft.state.T_world_body.translation, *craft.state.twist_body))
+            traces.append(np.array(trace))
+        finally:
+            h.close()
+    first, second = traces  # both start at t = 0, whatever the time each took to connect
+    assert first[0, 0] == second[0, 0] and first[-1, 0] > 0.8
+    np.testing.assert_array_equal(first, second)
