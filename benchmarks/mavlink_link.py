@@ -36,7 +36,7 @@ def _paced(client: OffboardClient, wrench: np.ndarray, rate: float, duration: fl
         client.send_body_wrench(wrench)
         sent += 1
         try:
-            state = client.next_state(after=after, timeout=0.5)
+            state = client.next_state(after=after, timeout=0.5, spin=spin)
         except TimeoutError:
             continue
         round_trips.append(time.perf_counter() - now)
@@ -59,7 +59,7 @@ def main() -> None:
     parser.add_argument("--loss-duration", type=float, default=60.0)
     parser.add_argument("--vehicle-spin", action="store_true", help="run the vehicle with --spin (polls instead of sleeping)")
     parser.add_argument("--pin", action=argparse.BooleanOptionalAction, default=True, help="pin controller and vehicle to separate cores")
-    parser.add_argument("--pacing", choices=("spin", "sleep"), default="spin", help="how the controller waits between setpoints (sleep lets the cores idle: slower wake-ups on a VM)")
+    parser.add_argument("--pacing", choices=("spin", "sleep"), default="spin", help="how the controller waits, between setpoints and for the reply (sleep lets the cores idle: slower wake-ups on a VM)")
     args = parser.parse_args()
     model = HexarotorModel.load()
     port = free_udp_port()

@@ -78,10 +78,11 @@ class MavlinkEndpoint:
         with self._send_lock:
             self.connection.mav.send(message)
 
-    def receive(self, timeout: float = 0.0):
+    def receive(self, timeout: float = 0.0, *, spin: bool = False):
         """The next valid message, or None when none arrives within ``timeout`` seconds.
 
-        The wait happens outside the send lock; the parse (which updates the signing state) inside it.
+        The wait happens outside the send lock; the parse (which updates the signing state) inside
+        it. ``spin`` polls instead of sleeping in select(): lowest latency, one core busy.
         """
         deadline = time.monotonic() + timeout
         while True:
@@ -91,7 +92,8 @@ class MavlinkEndpoint:
                 remaining = deadline - time.monotonic()
                 if remaining <= 0:
                     return None
-                self.connection.select(remaining)
+                if not spin:
+                    self.connection.select(remaining)
                 continue
             if message.get_type() == "BAD_DATA":
                 if not _is_noise_or_signature(message):  # signature refusals are counted by the policy

@@ -102,10 +102,11 @@ class OffboardClient:
 
     # ------------------------------------------------------------------ receiving
 
-    def poll(self, timeout: float = 0.0) -> int:
-        """Read what has arrived (waiting up to ``timeout`` for the first message); returns how many."""
+    def poll(self, timeout: float = 0.0, *, spin: bool = False) -> int:
+        """Read what has arrived (waiting up to ``timeout`` for the first message, busy-polling with
+        ``spin``); returns how many."""
         count = 0
-        message = self.link.receive(timeout)
+        message = self.link.receive(timeout, spin=spin)
         while message is not None:
             self._absorb(message)
             count += 1
@@ -168,8 +169,9 @@ class OffboardClient:
             self._last_heartbeat_sent = -math.inf  # keep announcing until the vehicle answers
             self.poll(0.1)
 
-    def next_state(self, after: float, timeout: float = 2.0) -> Telemetry:
-        """Wait for the pose and the tool wrench of one vehicle instant later than ``after``.
+    def next_state(self, after: float, timeout: float = 2.0, *, spin: bool = False) -> Telemetry:
+        """Wait for the pose and the tool wrench of one vehicle instant later than ``after``
+        (``spin``: busy-poll, for the lowest latency).
 
         Raises:
             TimeoutError: if they do not arrive within ``timeout`` seconds of wall time.
@@ -180,7 +182,7 @@ class OffboardClient:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 raise TimeoutError(f"no state newer than t = {after:.3f} s within {timeout} s")
-            self.poll(min(remaining, 0.05))
+            self.poll(min(remaining, 0.05), spin=spin)
         return t
 
     # ------------------------------------------------------------------ commands
