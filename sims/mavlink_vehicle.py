@@ -144,10 +144,9 @@ class StandInVehicle:
         self._last_setpoint_sim = -math.inf  # sim time of the latest setpoint
         self._stream_start = math.inf  # sim time the current unbroken setpoint stream began
         self._failsafe_since: float | None = None
-        # Telemetry schedule in whole control periods (counted, not accumulated in floating point, so
-        # messages of one rate always go out on the same tick): every n-th telemetry tick from a phase.
+        # Telemetry schedule in whole control periods, counted (not accumulated in floating point) and
+        # with one phase for all, so messages of one rate always leave on the same tick: every n-th.
         self._every: dict[str, int | None] = {name: _periods(interval) for name, interval in DEFAULT_INTERVALS.items()}
-        self._phase = dict.fromkeys(DEFAULT_INTERVALS, 0)
         self._telemetry_tick = 0
         self.refused_setpoints = 0
         """Setpoints refused (NaN, out of range, wrong target): each also sent as STATUSTEXT."""
@@ -457,7 +456,6 @@ class StandInVehicle:
             self._every[name] = None
         else:
             self._every[name] = _periods(interval_us * 1e-6)
-        self._phase[name] = self._telemetry_tick  # from the next telemetry tick on
         return mavlink.MAV_RESULT_ACCEPTED
 
     def _param_set(self, m) -> None:
@@ -483,10 +481,10 @@ class StandInVehicle:
     # ---------------------------------------------------------------------------------- telemetry
 
     def _time_boot_ms(self) -> int:
-        return int(self.time * 1e3)
+        return int(round(self.time * 1e3))
 
     def _time_usec(self) -> int:
-        return int(self.time * 1e6)
+        return int(round(self.time * 1e6))
 
     def send_telemetry(self) -> None:
         """One telemetry tick: send every message whose period has come round, the most frequent
@@ -495,7 +493,7 @@ class StandInVehicle:
         tick = self._telemetry_tick
         self._telemetry_tick += 1
         for name, every in sorted(self._every.items(), key=lambda item: item[1] or 1 << 30):
-            if every is None or (tick - self._phase[name]) % every:
+            if every is None or tick % every:
                 continue
             snapshot = snapshot or _Snapshot(self.sim.state())
             self._send(name, snapshot)
@@ -580,12 +578,15 @@ class StandInVehicle:
         next_tick = start + CONTROL_PERIOD
         self._stopping = False
         while self.time < max_sim_time and time.monotonic() - start < max_wall_time and not self._stopping:
-            message = self.link.receive(0.0 if spin else max(0.0, next_tick - time.monotonic()))
-            if message is None and spin and time.monotonic() < next_tick:
-                continue
+            message = self.link.receive(0.0 if spin else min(max(0.0, next_tick - time.monotonic()), 0.05))
+            if self._stopping:
+                break
+            if message is None and time.monotonic() < next_tick:
+                continue  # woke early (spin, or to look at the stop flag): not yet the clock's tick
             if message is not None and self._handle_safely(message) and self.lockstep:
-                if self._held:  # the first setpoint: the simulation starts, from the settled state at t = 0
-                    self._held = False
+                if self._held:  # the first setpoint: the simulation starts, from the settled state at t = 0,
+                    self._held = False  # and the telemetry schedule with it (however long the connection took)
+                    self._telemetry_tick = 0
                 self._step_and_report()
                 next_tick = time.monotonic() + LOCKSTEP_GRACE
             elif time.monotonic() >= next_tick:  # the clock's own tick (a stream of other messages cannot stop it)

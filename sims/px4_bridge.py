@@ -21,6 +21,7 @@ the MJCF's soft ground.
 from __future__ import annotations
 
 import math
+import socket
 import time
 
 import numpy as np
@@ -74,6 +75,18 @@ class Px4Bridge:
         self._free_run_thrusts = np.zeros(self.model.rotor_count)
         self._last_actuator = time.monotonic()
 
+    def _peer_closed(self) -> bool:
+        """True once PX4 closed the TCP connection (a readable socket with no bytes left)."""
+        port = self.link.connection.port
+        if port is None:
+            return False
+        try:
+            return port.recv(1, socket.MSG_PEEK | socket.MSG_DONTWAIT) == b""
+        except (BlockingIOError, InterruptedError):
+            return False
+        except OSError:
+            return True
+
     def _await_next_px4(self) -> None:
         """PX4 stopped (pymavlink's tcpin does not notice a closed peer): drop it and start over."""
         connection = self.link.connection
@@ -119,17 +132,15 @@ class Px4Bridge:
         next_tick = start
         while time.monotonic() - start < max_wall_time and self.sim.time < max_sim_time and not self._stopping:
             message = self.link.receive(max(0.0, next_tick - time.monotonic()) if not self.lockstep else 0.05)
-            if message is not None:
-                if message.get_type() == "HIL_ACTUATOR_CONTROLS":
-                    self.actuator_messages += 1
-                    self._last_actuator = time.monotonic()
-                    self.lockstep = self.lockstep or bool(message.flags & LOCKSTEP)
-                    if self.lockstep:
-                        self.step(self.thrusts(message))
-                    else:
-                        self._free_run_thrusts = self.thrusts(message)
-                continue
-            if self.lockstep and time.monotonic() - self._last_actuator > PX4_GONE_AFTER:
+            if message is not None and message.get_type() == "HIL_ACTUATOR_CONTROLS":
+                self.actuator_messages += 1
+                self._last_actuator = time.monotonic()
+                self.lockstep = self.lockstep or bool(message.flags & LOCKSTEP)
+                if self.lockstep:
+                    self.step(self.thrusts(message))
+                    continue
+                self._free_run_thrusts = self.thrusts(message)
+            if self.lockstep and (self._peer_closed() or time.monotonic() - self._last_actuator > PX4_GONE_AFTER):
                 self._await_next_px4()
                 next_tick = time.monotonic()
             if not self.lockstep and time.monotonic() >= next_tick:

@@ -31,20 +31,27 @@ def test_controller_lost_during_contact_the_vehicle_backs_off_holds_and_lands() 
             pressing_x = craft.state.T_world_body.translation[0]
             assert abs(craft.normal_force() - WALL_FORCE) < 0.5 and figures["contact_losses"] == 0
             lost_at = craft.state.time
-            # The controller falls silent (from the vehicle's side of UDP, the same as killed).
-            modes, backed_off_at, landing_at = [], None, None
+            # The controller falls silent (from the vehicle's side of UDP, the same as killed). Events
+            # are timed message by message on the vehicle's clock (STATUSTEXT is immediate; the mode
+            # in HEARTBEAT would add up to a second).
+            failsafe_at = backed_off_at = landing_at = None
             deadline = time.monotonic() + 30.0
             while time.monotonic() < deadline and landing_at is None:
-                client.poll(0.05)
+                message = client.link.receive(0.05)
+                if message is None:
+                    continue
+                client._absorb(message)
                 t = client.telemetry
-                modes.append(t.mode)
+                text = getattr(message, "text", "") if message.get_type() == "STATUSTEXT" else ""
+                if failsafe_at is None and "offboard setpoints lost" in text:
+                    failsafe_at = t.time
                 if backed_off_at is None and pressing_x - t.T_world_body.translation[0] > 0.2 and -t.T_world_body.rotation.dot(t.wrench_tool[:3])[0] < 0.1:
                     backed_off_at = t.time
-                if t.mode == "AUTO.LAND":
+                if "Failsafe: landing" in text:
                     landing_at = t.time
-            assert "AUTO.LOITER" in modes and any("Failsafe" in text for text in t.status_texts)
-            assert backed_off_at is not None and backed_off_at - lost_at < 1.0 + 1.5  # COM_OF_LOSS_T, then 0.3 m back
-            assert landing_at is not None and landing_at - lost_at < 1.0 + 1.0 + 0.5  # + IC_FS_HOLD_T
+            assert failsafe_at is not None and 1.0 <= failsafe_at - lost_at < 1.0 + 0.01  # COM_OF_LOSS_T on the vehicle's clock
+            assert backed_off_at is not None and backed_off_at - failsafe_at < 1.5  # 0.3 m back, force gone
+            assert landing_at is not None and abs(landing_at - failsafe_at - 1.0) < 0.01  # IC_FS_HOLD_T
             while time.monotonic() < deadline and client.telemetry.landed_state != 1:
                 client.poll(0.05)
             assert client.telemetry.landed_state == 1 and np.isfinite(client.telemetry.T_world_body.translation).all()

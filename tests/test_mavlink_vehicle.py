@@ -325,6 +325,7 @@ def test_lockstep_is_deterministic() -> None:
             traces.append(np.array(trace))
         finally:
             h.close()
+        assert h.vehicle.clock_ticks == 0  # every step came from a setpoint (no grace tick)
     first, second = traces  # both start at t = 0, whatever the time each took to connect
     assert first[0, 0] == second[0, 0] and first[-1, 0] > 0.8
     np.testing.assert_array_equal(first, second)

@@ -57,6 +57,14 @@ def _hover_fraction(model: HexarotorModel, scale: float) -> np.ndarray:
 # ------------------------------------------------------------------------------------ PX4
 
 
+def _drain(peer: MavlinkEndpoint) -> int:
+    """Discard what is queued; returns how many messages that was."""
+    count = 0
+    while peer.receive(0.0) is not None:
+        count += 1
+    return count
+
+
 def _receive(peer: MavlinkEndpoint, kind: str, timeout: float = 2.0):
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -81,11 +89,21 @@ def test_px4_bridge_free_runs_then_locksteps_on_actuator_messages(model) -> None
         # Disarmed (mode without bit 128): non-zero controls do nothing; the first message switches to lockstep.
         controls = np.zeros(16)
         controls[:6] = 0.9
+        peer.mav.hil_actuator_controls_send(0, controls, 0, LOCKSTEP)
+        entered = _receive(peer, "HIL_SENSOR", timeout=2.0)
+        while not bridge.lockstep or _drain(peer):  # free-run messages still queued: gone
+            time.sleep(0.01)
+        start = bridge.sim.time
         sensors = []
         for _ in range(50):
             peer.mav.hil_actuator_controls_send(0, controls, 0, LOCKSTEP)
             sensors.append(_receive(peer, "HIL_SENSOR"))
-        assert bridge.lockstep and np.diff([m.time_usec for m in sensors]).tolist() == [4000] * 49  # one 4 ms step per message
+        assert bridge.sim.time - start == pytest.approx(50 * 0.004, abs=1e-9)  # exactly one 4 ms step per message
+        assert np.diff([m.time_usec for m in sensors]).tolist() == [4000] * 49 and sensors[0].time_usec > entered.time_usec
+        time.sleep(0.05)
+        _drain(peer)  # the last step's other messages
+        time.sleep(0.3)  # no actuator message: the clock stands still
+        assert peer.receive(0.0) is None and bridge.sim.time - start == pytest.approx(0.2, abs=1e-9)
         assert bridge.sim.T_world_body.translation[2] < 0.2  # still on the ground
         # Armed, 1.2 × hover thrust: it climbs, and the accelerometer reads the thrust's specific force.
         controls[:6] = _hover_fraction(model, 1.2)
@@ -303,6 +321,10 @@ def test_a_px4_like_peer_flies_the_bridge_to_a_hover(model) -> None:
     controller, setpoint = _hover_controller(model)
     allocator = Allocator(model)
     with serving(bridge, peer):
+        peer.mav.hil_actuator_controls_send(0, np.zeros(16), 0, LOCKSTEP)  # into lockstep, then drop the free-run backlog
+        while not bridge.lockstep or _drain(peer):
+            time.sleep(0.01)
+        peer.mav.hil_actuator_controls_send(0, np.zeros(16), 0, LOCKSTEP)
         truth = _receive(peer, "HIL_STATE_QUATERNION")
         for _ in range(int(8.0 / 0.004)):
             north = np.radians(truth.lat * 1e-7 - HOME[0]) * EARTH_RADIUS
@@ -313,7 +335,9 @@ def test_a_px4_like_peer_flies_the_bridge_to_a_hover(model) -> None:
             controls = np.zeros(16)
             controls[:6] = thrusts / model.thrust_max
             peer.mav.hil_actuator_controls_send(0, controls, ARMED, LOCKSTEP)
+            previous = truth.time_usec
             truth = _receive(peer, "HIL_STATE_QUATERNION")
+            assert truth.time_usec == previous + 4000  # the state of the step just commanded, none older
         position = bridge.sim.T_world_body.translation
         tilt = np.degrees(np.arccos(min(1.0, bridge.sim.T_world_body.rotation[2, 2])))
     assert abs(position[2] - 1.0) < 0.05 and np.hypot(position[0], position[1]) < 0.05 and tilt < 1.0
