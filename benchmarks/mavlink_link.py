@@ -23,7 +23,8 @@ import numpy as np
 from links.mavlink.endpoint import mavlink
 from links.mavlink.offboard import OffboardClient
 from platforms.hexarotor import HexarotorModel
-from sims.scenarios.hexarotor_mavlink import free_udp_port, vehicle_process
+from sims.ports import free_port
+from sims.scenarios.hexarotor_mavlink import vehicle_process
 
 
 def _paced(client: OffboardClient, wrench: np.ndarray, rate: float, duration: float, spin: bool) -> tuple[list[float], int, int]:
@@ -62,7 +63,7 @@ def main() -> None:
     parser.add_argument("--pacing", choices=("spin", "sleep"), default="spin", help="how the controller waits, between setpoints and for the reply (sleep lets the cores idle: slower wake-ups on a VM)")
     args = parser.parse_args()
     model = HexarotorModel.load()
-    port = free_udp_port()
+    port = free_port()
     with vehicle_process(port, scene="open", lockstep=True, max_wall_time=args.duration + args.loss_duration + 60.0, spin=args.vehicle_spin) as process:
         if args.pin and len(os.sched_getaffinity(0)) >= 2:  # one core each: no migrations between them
             cores = sorted(os.sched_getaffinity(0))

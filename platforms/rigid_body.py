@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 
 from interaction.errors import ConfigurationError
+from interaction.spatial import cross3
 from interaction.types import TaskDynamics, ToolState
 from interaction.validation import as_matrix, as_vector, check_symmetric_definite
 
@@ -65,6 +66,12 @@ class RigidBody:
         object.__setattr__(self, "com_tool", as_vector("com_tool", self.T_body_tool.actInv(self.com_body.copy()), 3))
         object.__setattr__(self, "_Ad_tool_body", self.T_body_tool.inverse().action)
         object.__setattr__(self, "_Ad_tool_body_dual", self.T_body_tool.dualAction)
+
+    def hover_wrench_body(self, R_world_body: np.ndarray) -> np.ndarray:
+        """The body wrench (about the body origin, body frame) that holds the body still against
+        gravity at attitude R: f = −m Rᵀ g through the centre of mass, so τ = c × f."""
+        force = -self.mass * R_world_body.T.dot(self.gravity_world)
+        return np.concatenate((force, cross3(self.com_body, force)))
 
     def tool_state(self, T_world_body: pin.SE3, twist_body: np.ndarray, wrench_ext_tool: np.ndarray, accel_body: np.ndarray | None = None) -> ToolState:
         """The body's measured state seen at the tool frame: V_tool = Ad_{T_tool_body} V_body, the

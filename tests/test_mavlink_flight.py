@@ -7,9 +7,10 @@ import time
 import numpy as np
 
 from links.mavlink.offboard import OffboardClient
+from sims.ports import free_port
 from sims.scenarios import RunOptions, get
 from sims.scenarios.hexarotor import WALL_FORCE, wall_mission
-from sims.scenarios.hexarotor_mavlink import free_udp_port, take_off_into_offboard, vehicle_process
+from sims.scenarios.hexarotor_mavlink import take_off_into_offboard, vehicle_process
 
 
 def test_hex_mavlink_wall_flight_test() -> None:
@@ -20,7 +21,7 @@ def test_hex_mavlink_wall_flight_test() -> None:
 
 
 def test_controller_lost_during_contact_the_vehicle_backs_off_holds_and_lands() -> None:
-    port = free_udp_port()
+    port = free_port()
     with vehicle_process(port, scene="wall", lockstep=True, max_wall_time=120.0):
         client = OffboardClient(f"udpout:127.0.0.1:{port}")
         try:

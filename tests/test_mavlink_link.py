@@ -12,12 +12,7 @@ import pytest
 
 from links.mavlink import dialect, frames, px4
 from links.mavlink.endpoint import MavlinkEndpoint, mavlink
-
-
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from sims.ports import free_port
 
 
 def _packed(message) -> bytes:
@@ -98,7 +93,7 @@ def test_px4_mode_encoding() -> None:
 
 @pytest.fixture
 def pair():
-    port = _free_udp_port()
+    port = free_port()
     key = bytes(range(32))
     vehicle = MavlinkEndpoint(f"udpin:127.0.0.1:{port}", system_id=1, component_id=1, signing_key=key, accept_unsigned=lambda msg_id: msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT)
     endpoints = [vehicle]
@@ -127,7 +122,7 @@ def test_signing_refuses_unsigned_commands_and_accepts_signed_ones(pair) -> None
 
 
 def test_corrupted_packets_are_dropped_and_counted() -> None:
-    port = _free_udp_port()
+    port = free_port()
     vehicle = MavlinkEndpoint(f"udpin:127.0.0.1:{port}", system_id=1, component_id=1)
     try:
         frame = bytearray(_packed(mavlink.MAVLink_heartbeat_message(2, 12, 0, 0, 0, 3)))

@@ -18,14 +18,15 @@ from links.mavlink.endpoint import mavlink
 from links.mavlink.offboard import CommandError, OffboardClient
 from sims.hexarotor_sensors import HOME, MAGNETIC_FIELD_NED
 from sims.mavlink_vehicle import PREARM_CHECK, StandInVehicle
-from sims.scenarios.hexarotor_mavlink import MavlinkWallVehicle, free_udp_port
+from sims.ports import free_port
+from sims.scenarios.hexarotor_mavlink import MavlinkWallVehicle
 
 KEY = bytes(range(1, 33))
 
 
 class Harness:
     def __init__(self, *, signing_key: bytes | None = None, scene: str = "open") -> None:
-        self.port = free_udp_port()
+        self.port = free_port()
         self.vehicle = StandInVehicle(f"udpin:127.0.0.1:{self.port}", lockstep=True, scene=scene, signing_key=signing_key)
         self.thread = threading.Thread(target=self.vehicle.run, kwargs={"max_wall_time": 120.0}, daemon=True)
         self.thread.start()
@@ -246,7 +247,7 @@ def test_setpoint_stream_keeps_offboard_alive_and_its_end_fails_safe() -> None:
     the offboard-loss failsafe acts."""
     from links.mavlink.offboard import SetpointStream
 
-    port = free_udp_port()
+    port = free_port()
     vehicle = StandInVehicle(f"udpin:127.0.0.1:{port}", lockstep=False)
     thread = threading.Thread(target=vehicle.run, kwargs={"max_wall_time": 60.0}, daemon=True)
     thread.start()

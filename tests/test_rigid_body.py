@@ -59,3 +59,24 @@ def test_plant_conserves_energy_in_free_flight(rng) -> None:
     for _ in range(2000):
         plant.step(np.zeros(6), 1e-3)
     assert abs(energy() - e0) < 1e-6 * e0
+
+
+def test_hover_wrench_holds_the_body_still() -> None:
+    """The hover wrench cancels gravity exactly: zero acceleration from the Newton–Euler equations
+    at the body origin, at any attitude, with the centre of mass off the origin."""
+    import pinocchio as pin
+
+    from platforms.rigid_body import RigidBody
+
+    body = RigidBody(2.5, np.diag((0.02, 0.03, 0.04)), com_body=np.array((0.05, -0.02, 0.01)))
+    for seed in range(5):
+        R = pin.SE3.Random().rotation
+        model = pin.Model()
+        joint = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "body")
+        model.appendBodyToJoint(joint, pin.Inertia(body.mass, body.com_body, body.inertia_com), pin.SE3.Identity())
+        model.gravity.linear = body.gravity_world
+        data = model.createData()
+        q = pin.neutral(model)
+        q[3:7] = pin.Quaternion(R).coeffs()
+        accel = pin.aba(model, data, q, np.zeros(6), body.hover_wrench_body(R))
+        np.testing.assert_allclose(accel, 0.0, atol=1e-12)

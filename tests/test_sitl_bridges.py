@@ -17,15 +17,10 @@ from links.mavlink.endpoint import MavlinkEndpoint
 from platforms.hexarotor import Allocator, HexarotorModel
 from sims import sitl_files
 from sims.ardupilot_bridge import MAGIC_16, MAGIC_32, PACKET_16, PACKET_32, ArduPilotBridge, pwm_to_thrust
+from sims.ports import free_port
 from sims.px4_bridge import ARMED, FIELDS_UPDATED, LOCKSTEP, Px4Bridge
 
 G = 9.81
-
-
-def _free_port(kind: int) -> int:
-    with socket.socket(socket.AF_INET, kind) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
@@ -49,8 +44,7 @@ def serving(bridge, *peers):
 
 
 def _hover_fraction(model: HexarotorModel, scale: float) -> np.ndarray:
-    force = np.array((0.0, 0.0, scale * model.mass * G))  # through the centre of mass: no torque about it
-    wrench = np.concatenate((force, np.cross(model.body.com_body, force)))
+    wrench = scale * model.body.hover_wrench_body(np.eye(3))
     return Allocator(model).allocate(wrench).thrusts / model.thrust_max
 
 
@@ -75,7 +69,7 @@ def _receive(peer: MavlinkEndpoint, kind: str, timeout: float = 2.0):
 
 
 def test_px4_bridge_free_runs_then_locksteps_on_actuator_messages(model) -> None:
-    port = _free_port(socket.SOCK_STREAM)
+    port = free_port(socket.SOCK_STREAM)
     bridge = Px4Bridge(port, noise_seed=None)
     peer = MavlinkEndpoint(f"tcp:127.0.0.1:{port}", system_id=1, component_id=1)  # PX4 is the TCP client
     with serving(bridge, peer):
@@ -116,7 +110,7 @@ def test_px4_bridge_free_runs_then_locksteps_on_actuator_messages(model) -> None
 
 
 def test_px4_bridge_gps_and_ground_truth_agree(model) -> None:
-    port = _free_port(socket.SOCK_STREAM)
+    port = free_port(socket.SOCK_STREAM)
     bridge = Px4Bridge(port, noise_seed=None, start_xy=(3.0, 4.0))
     peer = MavlinkEndpoint(f"tcp:127.0.0.1:{port}", system_id=1, component_id=1)
     with serving(bridge, peer):
@@ -170,7 +164,7 @@ def _pwm_for(thrust_fraction: np.ndarray) -> np.ndarray:
 
 
 def test_ardupilot_bridge_json_protocol(model) -> None:
-    port = _free_port(socket.SOCK_DGRAM)
+    port = free_port(socket.SOCK_DGRAM)
     bridge = ArduPilotBridge(port, noise_seed=None)
     peer = ArduPilotPeer(port)
     with serving(bridge, peer):
@@ -266,7 +260,7 @@ def test_shipped_sitl_files_are_the_generated_ones(tmp_path, model) -> None:
 def test_px4_bridge_starts_over_when_px4_goes_away(model) -> None:
     """PX4 stops in lockstep (pymavlink's tcpin cannot tell): after PX4_GONE_AFTER the bridge drops
     the connection, resets, and a restarted PX4 gets free-run sensors from t = 0 again."""
-    port = _free_port(socket.SOCK_STREAM)
+    port = free_port(socket.SOCK_STREAM)
     bridge = Px4Bridge(port, noise_seed=None)
     first = MavlinkEndpoint(f"tcp:127.0.0.1:{port}", system_id=1, component_id=1)
     with serving(bridge):
@@ -315,7 +309,7 @@ def test_a_px4_like_peer_flies_the_bridge_to_a_hover(model) -> None:
     1 m hover — the actuator order, the thrust scale and the state's frames agree end to end."""
     from sims.hexarotor_sensors import EARTH_RADIUS, HOME
 
-    port = _free_port(socket.SOCK_STREAM)
+    port = free_port(socket.SOCK_STREAM)
     bridge = Px4Bridge(port, noise_seed=None)
     peer = MavlinkEndpoint(f"tcp:127.0.0.1:{port}", system_id=1, component_id=1)
     controller, setpoint = _hover_controller(model)
@@ -347,7 +341,7 @@ def test_an_ardupilot_like_peer_flies_the_bridge_to_a_hover_through_the_6dof_mix
     """Closed loop through the JSON backend with the shipped Lua mixer: the peer's body wrench (FRD
     axes) goes through the mixer factors and ArduPilot's PWM curve (inverted) to pwm[0..5], and
     the vehicle reaches a 1 m hover — mixer signs, motor order and the PWM curve agree end to end."""
-    port = _free_port(socket.SOCK_DGRAM)
+    port = free_port(socket.SOCK_DGRAM)
     bridge = ArduPilotBridge(port, noise_seed=None)
     peer = ArduPilotPeer(port)
     controller, setpoint = _hover_controller(model)

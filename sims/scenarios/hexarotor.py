@@ -45,7 +45,7 @@ def new_sim(surface=None, T_world_body: pin.SE3 | None = None) -> HexSim:
     """A vehicle in hover at ``T_world_body`` (level at HOVER by default), rotors at hover thrust."""
     T = T_world_body or pin.SE3(np.eye(3), HOVER.copy())
     sim = HexSim(build_hexarotor_model(surface), T)
-    hover = Allocator(vehicle()).allocate(np.r_[T.rotation.T @ np.array((0.0, 0.0, vehicle().mass * 9.81)), np.zeros(3)]).thrusts
+    hover = Allocator(vehicle()).allocate(vehicle().body.hover_wrench_body(T.rotation)).thrusts
     sim.reset(T, hover)
     return sim
 

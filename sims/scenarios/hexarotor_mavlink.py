@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import math
-import socket
 import subprocess
 import sys
 import tempfile
@@ -26,6 +25,7 @@ from interaction import ToolState, WrenchCommand
 from interaction.trajectory import min_jerk
 from interaction.types import TaskDynamics
 from platforms.hexarotor.flight_controller import FlightSetpoint
+from sims.ports import free_port
 from sims.report import Metric, ScenarioReport
 from sims.scenarios import RunOptions, register
 from sims.scenarios.hexarotor import HOVER, PERIOD, WALL_START_BODY, vehicle, wall_mission
@@ -34,13 +34,6 @@ if TYPE_CHECKING:  # the link (and its 1.8 MB generated dialect) loads only when
     from links.mavlink.offboard import OffboardClient, Telemetry
 
 TAKEOFF_ALTITUDE = HOVER[2]  # [m] above home
-
-
-def free_udp_port() -> int:
-    """A UDP port on 127.0.0.1 that is free now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
 
 
 @contextlib.contextmanager
@@ -180,7 +173,7 @@ def run_hex_mavlink_wall(options: RunOptions) -> ScenarioReport:
     from links.mavlink.offboard import OffboardClient
 
     report = ScenarioReport("hex-mavlink-wall")
-    port = free_udp_port()
+    port = free_port()
     started = time.monotonic()
     with vehicle_process(port, scene="wall", lockstep=True) as process:
         client = OffboardClient(f"udpout:127.0.0.1:{port}")
