@@ -57,6 +57,8 @@ class ArmTaskSpace:
         pin.computeAllTerms(model.pinocchio, self._data, pin.neutral(model.pinocchio), np.zeros(model.nv))
         self._weight = -self._data.mass[0] * model.pinocchio.gravity.linear  # J_com is normalised by data.mass[0]
         self._condition_limit_sq = self.condition_limit**2
+        self._pinocchio, self._frame, self._damping = model.pinocchio, model.tool_frame_id, model.joint_damping
+        self._shape = (model.nv,)  # q and q̇ alike (revolute joints: nq = nv)
         self.dimension = 6 if self.task_frame is TaskFrame.TOOL else 3
         self._identity = np.eye(self.dimension)
         self.regularized_modes = 0
@@ -70,9 +72,9 @@ class ArmTaskSpace:
         Returns False, and keeps the previous values, when q or q̇ is not finite: the caller then
         takes its safe action (``TorqueMap.hold``) instead of running a law on garbage.
         """
-        model, data, fid = self.model.pinocchio, self._data, self.model.tool_frame_id
-        if position.shape != (model.nq,) or velocity.shape != (model.nv,):
-            raise ShapeError(f"q and q̇ must have shape ({model.nq},), got {position.shape}, {velocity.shape}")
+        model, data, fid = self._pinocchio, self._data, self._frame
+        if position.shape != self._shape or velocity.shape != self._shape:
+            raise ShapeError(f"q and q̇ must have shape {self._shape}, got {position.shape}, {velocity.shape}")
         if not math.isfinite(position.dot(position) + velocity.dot(velocity)):
             self.invalid_updates += 1
             return False
@@ -93,7 +95,7 @@ class ArmTaskSpace:
         self.accel_bias = accel_bias
         gravity = data.Jcom.T.dot(self._weight)
         self.gravity_torque = gravity
-        self.bias_torque = data.nle - gravity + self.model.joint_damping * velocity
+        self.bias_torque = data.nle - gravity + self._damping * velocity
         cholesky, info = lapack.dpotrf(data.M, lower=0)  # reads the upper triangle crba filled
         if info != 0:
             raise ConfigurationError(f"the mass matrix is not positive definite at q = {position.tolist()}")
