@@ -6,6 +6,8 @@ adjoint Ad_T used here. These helpers take and return plain arrays.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 
@@ -25,3 +27,9 @@ def vee_antisymmetric(matrix: np.ndarray) -> np.ndarray:
     return 0.5 * np.array(
         (matrix[2, 1] - matrix[1, 2], matrix[0, 2] - matrix[2, 0], matrix[1, 0] - matrix[0, 1])
     )
+
+
+def yaw_of(R: np.ndarray) -> float:
+    """Heading of a rotation about the vertical: the Z–Y–X yaw atan2(R₁₀, R₀₀) [rad]."""
+    return math.atan2(R[1, 0], R[0, 0])
+

@@ -27,10 +27,9 @@ import struct
 import time
 
 import numpy as np
-import pinocchio as pin
 
 from platforms.hexarotor import HexarotorModel
-from sims.hexarotor import HexSim, build_hexarotor_model, wall
+from sims.hexarotor import vehicle_on_ground
 from sims.hexarotor_sensors import HexSensors
 from sims.sitl_files import ARDUPILOT_MOTOR
 
@@ -82,11 +81,7 @@ class ArduPilotBridge:
 
     def reset(self, physics_period: float) -> None:
         """A fresh vehicle at rest on its landing gear, stepped at ``physics_period`` (ArduPilot's frame period)."""
-        surface = wall(2.0) if self._scene == "wall" else None
-        self.sim = HexSim(build_hexarotor_model(surface, timestep=physics_period), pin.SE3(np.eye(3), np.array((0.0, 0.0, 0.3))))
-        for _ in range(int(round(1.0 / physics_period))):
-            self.sim.step(np.zeros(6), physics_period)
-        self.sim.data.time = 0.0
+        self.sim = vehicle_on_ground(self._scene, timestep=physics_period)
         self.sensors = HexSensors(self.model, noise_seed=self._noise_seed)
         self._frame_count: int | None = None
         self._sender = None

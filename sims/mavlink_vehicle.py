@@ -44,20 +44,19 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from interaction.spatial import cross3
+from interaction.spatial import cross3, yaw_of
 from links.mavlink import frames, px4
 from links.mavlink.endpoint import MavlinkEndpoint, mavlink
 from platforms.hexarotor import Allocator, HexarotorModel
 from platforms.hexarotor.flight_controller import FlightController, FlightGains, FlightSetpoint
 from platforms.hexarotor.rotor_dynamics import RotorLagCompensation
-from sims.hexarotor import HexSim, build_hexarotor_model, wall
+from sims.hexarotor import vehicle_on_ground
 from sims.hexarotor_sensors import HOME, HexSensors
 
 CONTROL_PERIOD = 0.002  # [s], the onboard loop (500 Hz)
 ROTOR_TIME_CONSTANT = 0.03  # [s], the MJCF's actuator filter
 FORCE_ARM = 21196  # MAV_CMD_COMPONENT_ARM_DISARM param2 that forces the action
 PREARM_CHECK = 0x10000000  # MAV_SYS_STATUS_PREARM_CHECK
-WALL_X = 2.0  # [m], where the "wall" scene's wall stands (facing −x)
 LOCKSTEP_GRACE = 0.5  # [s] of wall time without a setpoint before lockstep runs on in real time (a controller that pauses longer loses determinism)
 OFFBOARD_MIN_RATE = 2.0  # [Hz], and for OFFBOARD_MIN_DURATION [s], before OFFBOARD is accepted
 OFFBOARD_MIN_DURATION = 1.0
@@ -118,13 +117,9 @@ class StandInVehicle:
     """
 
     def __init__(self, address: str, *, lockstep: bool = False, scene: str = "open", signing_key: bytes | None = None, start_xy=(1.0, 0.0)) -> None:
-        if scene not in ("open", "wall"):
-            raise ValueError(f"scene must be 'open' or 'wall', got {scene!r}")
         self.model = HexarotorModel.load()
         self.sensors = HexSensors(self.model)  # telemetry is the estimator's output: no noise
-        surface = wall(WALL_X, height=1.5, stiffness=5000.0, friction=0.3, contact_timeconst=0.01) if scene == "wall" else None
-        self.sim = HexSim(build_hexarotor_model(surface), pin.SE3(np.eye(3), np.array((start_xy[0], start_xy[1], 0.3))))
-        self._settle_on_ground()
+        self.sim = vehicle_on_ground(scene, start_xy)
         self.flight = FlightController(self.model, period=CONTROL_PERIOD)
         self.allocator = Allocator(self.model)
         self.rotors = RotorLagCompensation(ROTOR_TIME_CONSTANT, CONTROL_PERIOD, self.model.thrust_max)
@@ -161,12 +156,6 @@ class StandInVehicle:
         """Steps the wall clock drove (real time; in lockstep, after LOCKSTEP_GRACE without a setpoint)."""
 
     # ---------------------------------------------------------------------------------- physics
-
-    def _settle_on_ground(self) -> None:
-        """Let the vehicle come to rest on its landing gear, rotors off."""
-        for _ in range(int(1.0 / CONTROL_PERIOD)):
-            self.sim.step(np.zeros(6), CONTROL_PERIOD)
-        self.sim.data.time = 0.0
 
     @property
     def time(self) -> float:
@@ -354,7 +343,7 @@ class StandInVehicle:
             position = None if position_ignored else frames.ned_to_world(_finite_vector("position", (m.x, m.y, m.z)))
             velocity = np.zeros(3) if velocity_ignored else frames.ned_to_world(_finite_vector("velocity", (m.vx, m.vy, m.vz)))
             accel = np.zeros(3) if mask & 0b111000000 == 0b111000000 else frames.ned_to_world(_finite_vector("acceleration", (m.afx, m.afy, m.afz)))
-            yaw_enu = self._yaw_enu() if mask & 1024 else frames.yaw_from_ned(_finite_scalar("yaw", m.yaw))
+            yaw_enu = yaw_of(self.sim.T_world_body.rotation) if mask & 1024 else frames.yaw_from_ned(_finite_scalar("yaw", m.yaw))
             return "position", FlightSetpoint(position, pin.rpy.rpyToMatrix(0.0, 0.0, yaw_enu), velocity, accel)
         if kind == "SET_ATTITUDE_TARGET":
             if not m.type_mask & mavlink.ATTITUDE_TARGET_TYPEMASK_THRUST_BODY_SET:
@@ -376,10 +365,6 @@ class StandInVehicle:
         if m.group_mlx != 0 or np.any(controls[:6] < 0.0) or np.any(controls[:6] > 1.0):
             raise ValueError("rotor controls must be group 0, 0..1")
         return "rotors", controls[:6] * self.model.thrust_max
-
-    def _yaw_enu(self) -> float:
-        R = self.sim.T_world_body.rotation
-        return math.atan2(R[1, 0], R[0, 0])
 
     def _command(self, m) -> None:
         command, result = m.command, mavlink.MAV_RESULT_ACCEPTED
@@ -551,7 +536,7 @@ class StandInVehicle:
         elif name in ("GLOBAL_POSITION_INT", "GPS_RAW_INT"):
             r = self.sensors.read(state, self.time)
             if name == "GLOBAL_POSITION_INT":
-                heading = math.degrees(math.atan2(snapshot.R_ned[1, 0], snapshot.R_ned[0, 0]))
+                heading = math.degrees(yaw_of(snapshot.R_ned))
                 mav.global_position_int_send(self._time_boot_ms(), int(round(r.latitude * 1e7)), int(round(r.longitude * 1e7)), int(r.altitude_amsl * 1e3), int(T.translation[2] * 1e3), *(int(round(v * 100)) for v in r.velocity_ned), _centidegrees(heading))
             else:
                 speed = float(np.hypot(r.gps_velocity_ned[0], r.gps_velocity_ned[1]))
@@ -652,7 +637,7 @@ def _tool_wrench_in_body_axes(model: HexarotorModel, wrench_tool: np.ndarray) ->
 
 
 def _level_with_yaw(R: np.ndarray) -> np.ndarray:
-    return pin.rpy.rpyToMatrix(0.0, 0.0, math.atan2(R[1, 0], R[0, 0]))
+    return pin.rpy.rpyToMatrix(0.0, 0.0, yaw_of(R))
 
 
 def _periods(interval: float) -> int:

@@ -25,11 +25,10 @@ import socket
 import time
 
 import numpy as np
-import pinocchio as pin
 
 from links.mavlink.endpoint import MavlinkEndpoint, mavlink
 from platforms.hexarotor import HexarotorModel
-from sims.hexarotor import HexSim, build_hexarotor_model, wall
+from sims.hexarotor import vehicle_on_ground
 from sims.hexarotor_sensors import HexSensors
 
 PHYSICS_PERIOD = 0.004  # [s] per actuator message in lockstep (PX4's 250 Hz)
@@ -62,11 +61,7 @@ class Px4Bridge:
 
     def _reset(self) -> None:
         """A vehicle at rest on its landing gear, sim time 0, free-running (before PX4's first actuator message)."""
-        surface = wall(2.0) if self._scene == "wall" else None
-        self.sim = HexSim(build_hexarotor_model(surface), pin.SE3(np.eye(3), np.array((self._start_xy[0], self._start_xy[1], 0.3))))
-        for _ in range(int(1.0 / PHYSICS_PERIOD)):  # come to rest on the landing gear
-            self.sim.step(np.zeros(6), PHYSICS_PERIOD)
-        self.sim.data.time = 0.0
+        self.sim = vehicle_on_ground(self._scene, self._start_xy)
         self.sensors = HexSensors(self.model, noise_seed=self._noise_seed)
         self.lockstep = False
         """True once PX4 sent an actuator message with the lockstep flag."""

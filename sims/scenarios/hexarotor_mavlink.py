@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from interaction import ToolState, WrenchCommand
+from interaction.spatial import yaw_of
 from interaction.trajectory import min_jerk
 from interaction.types import TaskDynamics
 from platforms.hexarotor.flight_controller import FlightSetpoint
@@ -82,14 +83,13 @@ class MavlinkWallVehicle:
         self.state = self.client.next_state(after=self.state.time)
 
     def fly(self, setpoint: FlightSetpoint) -> None:
-        yaw = math.atan2(setpoint.attitude[1, 0], setpoint.attitude[0, 0])
-        self.client.send_position_target(setpoint.position, yaw, setpoint.velocity, setpoint.accel)
+        self.client.send_position_target(setpoint.position, yaw_of(setpoint.attitude), setpoint.velocity, setpoint.accel)
         self._advance()
 
     def hold(self) -> None:
         """A position setpoint at the current pose: keeps the lockstep ticking while waiting."""
         T = self.state.T_world_body
-        self.client.send_position_target(T.translation, math.atan2(T.rotation[1, 0], T.rotation[0, 0]))
+        self.client.send_position_target(T.translation, yaw_of(T.rotation))
         self._advance()
 
     def interact(self, law_step: Callable[[ToolState, TaskDynamics], WrenchCommand]) -> None:
