@@ -101,11 +101,11 @@ class ArmSim:
         self._sensor_q = self.data.qpos[: self.nv_arm].copy()
         self._sensor_dq = self.data.qvel[: self.nv_arm].copy()
 
-    def step_servo(self, position_ref: np.ndarray, velocity_ref: np.ndarray, period: float, accel_ref: np.ndarray | None = None) -> None:
+    def step_servo(self, position_ref: np.ndarray, velocity_ref: np.ndarray, period: float, accel_ref: np.ndarray | None = None, *, feedforward: np.ndarray | None = None) -> None:
         """Run the embedded joint servo (as UR's servoj) for ``period`` seconds.
 
         Inside, at every physics step: τ = M(q)(q̈_ref + K_d (q̇_ref − q̇) + K_p (q_ref − q)) + b(q, q̇)
-        + D q̇, with MuJoCo's own M and bias: a critically damped joint loop at
+        + D q̇ (+ ``feedforward``), with MuJoCo's own M and bias: a critically damped joint loop at
         ``servo_frequency``, clipped by the motors. A controller reaches the arm only through it.
         """
         accel_ref = np.zeros(self.nv_arm) if accel_ref is None else accel_ref
@@ -116,9 +116,17 @@ class ArmSim:
             mujoco.mj_fullM(self.model, self.data, self._mass)
             accel = accel_ref + self._servo_kd * (velocity_ref - dq) + self._servo_kp * (position_ref - q)
             self.data.ctrl[:] = self._mass[:n, :n] @ accel + self.data.qfrc_bias[:n] + self._damping * dq
+            if feedforward is not None:
+                self.data.ctrl[:] += feedforward
             self._apply_hand()
             self._remember_sensor_state()
             mujoco.mj_step2(self.model, self.data)
+
+    def servo_bias_torque(self) -> np.ndarray:
+        """b(q, q̇) + D q̇ at the current state: what the servo adds to M a (MuJoCo's own model)."""
+        mujoco.mj_step1(self.model, self.data)  # position and velocity stages only; no time step
+        n = self.nv_arm
+        return self.data.qfrc_bias[:n] + self._damping * self.data.qvel[:n]
 
     def state(self) -> ArmState:
         """Joint state and the F/T wrench at the tool tip (tool gravity compensated)."""

@@ -147,6 +147,112 @@ def sitl_files_command(out: str) -> None:
         click.echo(str(path))
 
 
+def _zenoh_options(default_endpoint_role: str):
+    """The options every Zenoh command shares; ``default_endpoint_role`` is listen or connect."""
+
+    def decorate(command):
+        for option in reversed(
+            [
+                click.option("--zenoh", "config_file", type=click.Path(dir_okay=False, exists=True), default=None, help="A Zenoh JSON5 configuration file (the options below apply on top)."),
+                click.option("--mode", type=click.Choice(["peer", "client"]), default="peer", show_default=True, help="Zenoh mode (client: through a router)."),
+                click.option("--listen", multiple=True, help=f"Zenoh locator to listen on (repeatable; default for this command: {'tcp/127.0.0.1:7450' if default_endpoint_role == 'listen' else 'none'})."),
+                click.option("--connect", multiple=True, help=f"Zenoh locator to connect to (repeatable; default for this command: {'tcp/127.0.0.1:7450' if default_endpoint_role == 'connect' else 'none'})."),
+                click.option("--user", default=None, help="Zenoh user/password authentication: user name."),
+                click.option("--password", default=None, help="Zenoh user/password authentication: password."),
+                click.option("--low-latency", is_flag=True, help="Zenoh's low-latency transport, QoS off (both sides must agree)."),
+                click.option("--namespace", default="interaction", show_default=True, help="First chunk of every key expression."),
+                click.option("--robot", default="arm", show_default=True, help="Robot name in the key expressions."),
+            ]
+        ):
+            command = option(command)
+        return command
+
+    return decorate
+
+
+def _link(default_endpoint_role: str, config_file, mode, listen, connect, user, password, low_latency, namespace, robot):
+    from interaction.errors import ConfigurationError
+    from links.zenoh.endpoint import LinkEndpoint
+    from links.zenoh.keys import RobotKeys
+    from links.zenoh.session import SessionOptions
+
+    if not (config_file or listen or connect):
+        default = ("tcp/127.0.0.1:7450",)
+        listen, connect = (default, ()) if default_endpoint_role == "listen" else ((), default)
+    options = SessionOptions(mode=mode, listen=tuple(listen), connect=tuple(connect), config_file=config_file, user=user, password=password, low_latency=low_latency)
+    try:
+        return LinkEndpoint(options, RobotKeys(namespace, robot))
+    except ConfigurationError as error:
+        raise click.UsageError(str(error)) from None
+
+
+@main.command("arm-server")
+@_zenoh_options("listen")
+@click.option("--rate", type=click.FloatRange(100.0, 2000.0), default=500.0, show_default=True, help="State/command rate [Hz].")
+@click.option("--torque-deadline", type=click.FloatRange(min=0.0, min_open=True), default=0.020, show_default=True, help="Hold after this long without a valid torque command [s].")
+@click.option("--servo-deadline", type=click.FloatRange(min=0.0, min_open=True), default=0.100, show_default=True, help="Hold after this long without a valid servo command [s].")
+@click.option("--hand", type=click.Choice(["none", "guide", "push"]), default="none", show_default=True, help="A person's hand on the tool: none, arm-admittance's guiding profile, or a steady 15 N push along world y from 0.5 s.")
+@click.option("--wait-for-controller", type=click.FloatRange(min=0.0), default=0.0, help="Start the clock only when the first command arrives (up to this many seconds).")
+@click.option("--duration", type=click.FloatRange(min=0.0, min_open=True), default=None, help="Stop after this many simulated seconds.")
+@_MAX_WALL_TIME
+@click.option("--ros2-domain", type=click.IntRange(0, 232), default=None, help="Mirror joint states and the F/T wrench as ROS 2 CDR on rmw_zenoh's keys for this domain.")
+@click.option("--trace", type=click.Path(dir_okay=False), default=None, help="Write time, tool position, hand force, torque and mode per tick to this .npz.")
+def arm_server_command(rate, torque_deadline, servo_deadline, hand, wait_for_controller, duration, max_wall_time, ros2_domain, trace, **link) -> None:
+    """Serve the MuJoCo arm (torque and servo interfaces, deadline watchdog) over Zenoh (see sims.arm_server)."""
+    import math
+
+    from platforms.arm.model import HOME
+    from sims.arm import ArmSim, build_arm_model
+    from sims.arm_server import ArmServer, ServerSettings
+    import numpy as np
+
+    from sims.scenarios.arm import hand_guide, hand_push
+
+    endpoint = _link("listen", **link)
+    sim = ArmSim(build_arm_model(None), HOME)
+    if hand == "guide":
+        sim.hand = hand_guide(sim.tool_tip_pose().translation)
+    elif hand == "push":
+        sim.hand = hand_push(np.array((0.0, 15.0, 0.0)))
+    server = ArmServer(sim, endpoint, ServerSettings(rate_hz=rate, torque_deadline=torque_deadline, servo_deadline=servo_deadline), ros2_domain=ros2_domain)
+    click.echo(f"arm-server: {endpoint.keys.namespace}/{endpoint.keys.robot}/* at {rate:g} Hz, listening on {endpoint.options.listen or 'the config file'}", err=True)
+    try:
+        status = server.run(duration=duration or math.inf, max_wall_time=max_wall_time or math.inf, wait_for_controller=wait_for_controller)
+        click.echo(json.dumps(status))
+    except TimeoutError as error:
+        raise click.ClickException(str(error)) from None
+    except KeyboardInterrupt:
+        pass
+    finally:
+        if trace:
+            server.save_trace(trace)
+        server.close()
+
+
+@main.command("controller")
+@_zenoh_options("connect")
+@click.option("--law", type=click.Choice(["admittance", "impedance"]), required=True, help="admittance: servo interface (hand guiding); impedance: torque interface (hold pose).")
+@_MAX_WALL_TIME
+def controller_command(law: str, max_wall_time: float | None, **link) -> None:
+    """Run an interaction controller for a remote arm over Zenoh (see links.zenoh.controller)."""
+    import math
+
+    from links.zenoh.controller import RemoteArmController
+    from sims import arm_laws
+
+    endpoint = _link("connect", **link)
+    node = RemoteArmController(endpoint, arm_laws.LAWS[law], params=arm_laws.params(law))
+    click.echo(f"controller: {law} for {endpoint.keys.namespace}/{endpoint.keys.robot}", err=True)
+    try:
+        click.echo(json.dumps(node.run(max_wall_time=max_wall_time or math.inf)))
+    except ConnectionError as error:
+        raise click.ClickException(str(error)) from None
+    except KeyboardInterrupt:
+        pass
+    finally:
+        endpoint.close()
+
+
 @main.command("bench")
 @click.option("--json", "as_json", is_flag=True, help='Print one object {"benchmarks": {NAME: {"median_us", "p99_us", "n"}}}.')
 @click.option("-n", "--calls", type=click.IntRange(min=100), default=20000, show_default=True, help="Timed calls per benchmark.")

@@ -8,7 +8,8 @@
 * N = I − Jᵀ J̄ᵀ with J̄ = M⁻¹ Jᵀ Λ is the dynamically consistent null-space projector: a posture
   torque through N produces no task-space acceleration (tasks of dimension < 6).
 * The rate limit defaults to libfranka's 1 N·m per ms; on the first call the previous torque is
-  taken as g(q), so a controller starting on a resting arm does not ramp up from zero.
+  taken as g(q), so a controller starting on a resting arm does not ramp up from zero, or as the
+  torque the arm applies now when given (``reset(previous)``: taking over a running arm).
 """
 
 from __future__ import annotations
@@ -57,9 +58,10 @@ class TorqueMap:
         self._step = self.rate_limit * self.period
         self._previous: np.ndarray | None = None
 
-    def reset(self) -> None:
-        """Forget the previous torque (the next call starts from g(q) again)."""
-        self._previous = None
+    def reset(self, previous: np.ndarray | None = None) -> None:
+        """Forget the previous torque: the next call rate-limits from ``previous`` (the torque the
+        arm is applying now, when taking over a running arm), or from g(q) if None."""
+        self._previous = None if previous is None else np.array(previous, dtype=float)
 
     def hold(self) -> TorqueCommand:
         """The safe action when the joint state is not usable: repeat the last torque (the last

@@ -8,15 +8,22 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import scipy.linalg.lapack as lapack
 
 from interaction.errors import ConfigurationError
 from interaction.types import PoseReference
 from platforms.arm.model import ArmModel
 
 
-def damped_pseudo_inverse(jacobian: np.ndarray, damping: float) -> np.ndarray:
-    """Jᵀ (J Jᵀ + λ² I)⁻¹ (Nakamura & Hanafusa's damped least squares)."""
-    return jacobian.T @ np.linalg.inv(jacobian @ jacobian.T + damping**2 * np.eye(jacobian.shape[0]))
+def damped_least_squares(jacobian: np.ndarray, rhs: np.ndarray, damping: float) -> np.ndarray:
+    """Jᵀ (J Jᵀ + λ² I)⁻¹ rhs (Nakamura & Hanafusa's damped least squares), ``rhs`` a vector or
+    one right-hand side per column; one Cholesky solve (J Jᵀ + λ² I is positive definite)."""
+    gram = jacobian.dot(jacobian.T)
+    gram.flat[:: gram.shape[0] + 1] += damping * damping
+    _, solution, info = lapack.dposv(gram, rhs)
+    if info != 0:
+        raise ConfigurationError("J Jᵀ + λ² I is not positive definite (λ = 0 at a singularity, or a non-finite Jacobian)")
+    return jacobian.T.dot(solution)
 
 
 def solve_pose(model: ArmModel, T_world_target: pin.SE3, q0: np.ndarray, *, tolerance: float = 1e-10, max_iterations: int = 200, damping: float = 1e-6) -> np.ndarray:
@@ -35,7 +42,7 @@ def solve_pose(model: ArmModel, T_world_target: pin.SE3, q0: np.ndarray, *, tole
         if np.linalg.norm(error) < tolerance:
             return q
         jacobian = pin.computeFrameJacobian(pmodel, data, q, fid, pin.LOCAL)
-        q = pin.integrate(pmodel, q, damped_pseudo_inverse(jacobian, damping) @ error)
+        q = pin.integrate(pmodel, q, damped_least_squares(jacobian, error, damping))
     raise ConfigurationError(f"IK did not reach the target within {max_iterations} iterations (residual {np.linalg.norm(error):.2e})")
 
 
@@ -71,14 +78,12 @@ class ResolvedRate:
         """Advance the joint reference toward Σ_t; returns (q_r, q̇_r, q̈_r)."""
         pmodel, data, fid = self.model.pinocchio, self._data, self.model.tool_frame_id
         pin.forwardKinematics(pmodel, data, self.position, self.velocity, self._zero)
-        pin.updateFramePlacement(pmodel, data, fid)
-        jacobian = pin.computeFrameJacobian(pmodel, data, self.position, fid, pin.LOCAL)
-        inverse = damped_pseudo_inverse(jacobian, self.damping)
-        H = data.oMf[fid].actInv(reference.T_world_desired)  # Σ_t in the reference tool frame
-        error = pin.log6(H).vector
-        velocity = inverse @ (H.act(pin.Motion(reference.twist_desired)).vector + self.gain * error)
-        accel_bias = pin.getFrameAcceleration(pmodel, data, fid, pin.LOCAL).vector
-        accel = inverse @ (H.act(pin.Motion(reference.accel_desired)).vector - accel_bias)
+        pin.computeJointJacobians(pmodel, data)  # at the placements forwardKinematics just computed
+        H = pin.updateFramePlacement(pmodel, data, fid).actInv(reference.T_world_desired)  # Σ_t in the reference tool frame
+        jacobian = pin.getFrameJacobian(pmodel, data, fid, pin.LOCAL)
+        twist = H.act(pin.Motion(reference.twist_desired)).vector + self.gain * pin.log6(H).vector
+        accel = H.act(pin.Motion(reference.accel_desired)).vector - pin.getFrameAcceleration(pmodel, data, fid, pin.LOCAL).vector
+        velocity, accel = damped_least_squares(jacobian, np.column_stack((twist, accel)), self.damping).T
         self.position = pin.integrate(pmodel, self.position, velocity * self.period)
         self.velocity = velocity
         return self.position.copy(), velocity, accel

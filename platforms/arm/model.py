@@ -97,12 +97,15 @@ class ArmState:
         wrench_ext_tool: wrench the environment exerts on the tool, about the tool frame's
             origin, in the tool frame (the F/T reading after tool-gravity compensation) [N, N·m].
         acceleration: q̈ [rad/s²] where measured (read only by the joint-dynamics formulation).
+        applied_torque: the joint torques the arm applied over the last period [N·m], where the
+            plant reports them (a controller that takes over a running arm starts from them).
     """
 
     position: np.ndarray
     velocity: np.ndarray
     wrench_ext_tool: np.ndarray
     acceleration: np.ndarray | None = None
+    applied_torque: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = getattr(self.position, "shape", None)

@@ -107,6 +107,20 @@ class ArmTaskSpace:
         self.dynamics = TaskDynamics.trusted(inertia, inertia.dot(jm.dot(self.bias_torque) - accel_bias), inertia.dot(jm.dot(gravity)))
         return True
 
+    def update_kinematics(self, position: np.ndarray, velocity: np.ndarray) -> bool:
+        """Only the tool pose and twist at (q, q̇), for laws that need no dynamics (admittance);
+        the dynamics attributes keep their previous values. False if q or q̇ is not finite."""
+        model, data, fid = self._pinocchio, self._data, self._frame
+        if position.shape != self._shape or velocity.shape != self._shape:
+            raise ShapeError(f"q and q̇ must have shape {self._shape}, got {position.shape}, {velocity.shape}")
+        if not math.isfinite(position.dot(position) + velocity.dot(velocity)):
+            self.invalid_updates += 1
+            return False
+        pin.forwardKinematics(model, data, position, velocity)
+        self.T_world_tool = pin.updateFramePlacement(model, data, fid).copy()
+        self.twist_tool = pin.getFrameVelocity(model, data, fid, pin.LOCAL).vector
+        return True
+
     def _regularized_inverse(self, inertia_inv: np.ndarray) -> np.ndarray:
         # Fast path: cond(A) ≤ ‖A‖_F ‖A⁻¹‖_F, so when that bound is below κ_max the exact
         # inverse (through Cholesky) is what the rule gives; otherwise decide on the eigenvalues.

@@ -25,13 +25,13 @@ from interaction import (
     ToolState,
     TorqueCommand,
     TorqueLimits,
-    WrenchCommand,
     WrenchLimits,
 )
 from interaction.trajectory import ContactSeekingForce, GeodesicMove
 from interaction.types import JointDynamics, TaskDynamics
-from platforms.arm import ArmModel, ArmTaskSpace, TorqueMap
-from platforms.arm.inverse_kinematics import ResolvedRate, solve_pose
+from platforms.arm import ArmModel, ArmTaskSpace
+from platforms.arm.controllers import ArmAdmittanceController, ArmTorqueController, LawStep
+from platforms.arm.inverse_kinematics import solve_pose
 from platforms.arm.model import HOME
 from sims.arm import ArmSim, build_arm_model
 from sims.identification import contact_losses, identify_least_squares, relative_error
@@ -50,24 +50,19 @@ def arm_model() -> ArmModel:
 
 
 class TorqueLoop:
-    """One controller tick on the torque interface: measure → task space → law → τ → plant."""
+    """One controller tick on the torque interface: measure → controller (task space → law → τ) → plant."""
 
-    def __init__(self, sim: ArmSim, law_step: Callable[[ToolState, TaskDynamics], WrenchCommand], *, model: ArmModel | None = None, joint_accel: bool = False) -> None:
+    def __init__(self, sim: ArmSim, law_step: LawStep, *, model: ArmModel | None = None, joint_accel: bool = False) -> None:
         self.sim = sim
-        self.law_step = law_step
-        self.task = ArmTaskSpace(model or arm_model())
-        self.torque_map = TorqueMap(self.task, period=PERIOD)
-        self.joint_accel = joint_accel
-        self.last_state: ToolState | None = None
+        self.controller = ArmTorqueController(model or arm_model(), law_step, period=PERIOD, joint_accel=joint_accel)
+        self.task = self.controller.task
+
+    @property
+    def last_state(self) -> ToolState | None:
+        return self.controller.last_state
 
     def tick(self) -> TorqueCommand:
-        measured = self.sim.state()
-        if not self.task.update(measured.position, measured.velocity):
-            torque = self.torque_map.hold()
-        else:
-            tool = self.task.tool_state(measured.wrench_ext_tool, measured.acceleration if self.joint_accel else None)
-            self.last_state = tool
-            torque = self.torque_map.torques(self.law_step(tool, self.task.dynamics), measured.velocity)
+        torque = self.controller.step(self.sim.state())
         self.sim.step_torque(torque.torque, PERIOD)
         return torque
 
@@ -252,6 +247,17 @@ def hand_guide(start_world: np.ndarray) -> Callable[[float], np.ndarray]:
     return force
 
 
+def hand_push(force_world: np.ndarray, start: float = 0.5, ramp: float = 0.3) -> Callable[[float], np.ndarray]:
+    """A steady push on the tool: ``force_world`` [N], ramped in over ``ramp`` s from ``start``."""
+    force_world = np.asarray(force_world, dtype=float)
+
+    def force(t: float) -> np.ndarray:
+        rise = min(1.0, max(0.0, (t - start) / ramp))
+        return (0.5 - 0.5 * math.cos(math.pi * rise)) * force_world
+
+    return force
+
+
 def decay_rate(times: np.ndarray, signal: np.ndarray) -> float:
     """Slope of log|peak| over the successive extrema of an oscillation [1/s] (< 0: decaying)."""
     magnitude = np.abs(signal)
@@ -263,39 +269,52 @@ def decay_rate(times: np.ndarray, signal: np.ndarray) -> float:
     return float(slope)
 
 
-def admittance_guidance(duration: float = 8.0, recorder=None, progress=None) -> dict[str, float]:
+def admittance_guidance(duration: float = 8.0, recorder=None, progress=None, *, period: float = PERIOD) -> dict[str, float]:
     """Hand guiding through admittance → resolved-rate IK → embedded servo; compared with the model."""
-    model = arm_model()
     sim = ArmSim(build_arm_model(None), HOME)
     T_desired = sim.tool_tip_pose()
     reference = PoseReference(T_desired)
     sim.hand = hand_guide(T_desired.translation)
-    admittance = SpatialAdmittance(ADMITTANCE_GAINS, period=PERIOD)
-    model_of_admittance = SpatialAdmittance(ADMITTANCE_GAINS, period=PERIOD)  # fed the true hand force
-    inner = ResolvedRate(model, HOME, period=PERIOD)
-    task = ArmTaskSpace(model)
-    predicted_pose = T_desired
-    steps = int(round(duration / PERIOD))
+    controller = ArmAdmittanceController(arm_model(), ADMITTANCE_GAINS, reference, HOME, period=period)
+    model_of_admittance = AdmittanceModel(T_desired, period)
+    steps = int(round(duration / period))
     times, errors, offsets = np.empty(steps), np.empty(steps), np.empty((steps, 3))
     for k in range(steps):
-        measured = sim.state()
-        task.update(measured.position, measured.velocity)
-        compliant = admittance.step(task.tool_state(measured.wrench_ext_tool), reference).reference
-        q_ref, dq_ref, ddq_ref = inner.step(compliant)
+        servo = controller.step(sim.state())
         hand_world = sim.hand(sim.time)
-        true_wrench = np.r_[predicted_pose.rotation.T @ hand_world, np.zeros(3)]
-        predicted_pose = model_of_admittance.step(ToolState(predicted_pose, np.zeros(6), true_wrench), reference).reference.T_world_desired
-        sim.step_servo(q_ref, dq_ref, PERIOD, ddq_ref)
+        predicted = model_of_admittance.step(hand_world)
+        sim.step_servo(servo.position, servo.velocity, period, servo.accel)
         tool = sim.tool_tip_pose()
         times[k] = sim.time
-        errors[k] = np.linalg.norm(tool.translation - predicted_pose.translation)
+        errors[k] = np.linalg.norm(tool.translation - predicted)
         offsets[k] = tool.translation - T_desired.translation
         if recorder is not None and k % 5 == 0:
             recorder.log("arm_admittance/tool_offset", sim.time, offsets[k])
-            recorder.log("arm_admittance/model_offset", sim.time, predicted_pose.translation - T_desired.translation)
+            recorder.log("arm_admittance/model_offset", sim.time, predicted - T_desired.translation)
             recorder.log("arm_admittance/hand_force", sim.time, hand_world)
         if progress is not None and k % 200 == 0:
             progress.update(k, steps)
+    return admittance_figures(times, errors, offsets, sim.servo_frequency)
+
+
+class AdmittanceModel:
+    """The admittance's own prediction of where the tool should be: the same discrete model, fed
+    the hand's true force (not the F/T reading) on a tool that follows it exactly."""
+
+    def __init__(self, T_desired: pin.SE3, period: float) -> None:
+        self._admittance = SpatialAdmittance(ADMITTANCE_GAINS, period=period)
+        self._reference = PoseReference(T_desired)
+        self._pose = T_desired
+
+    def step(self, hand_force_world: np.ndarray) -> np.ndarray:
+        """Advance one period under the hand force (world frame); the predicted tool position."""
+        wrench = np.r_[self._pose.rotation.T @ hand_force_world, np.zeros(3)]
+        self._pose = self._admittance.step(ToolState(self._pose, np.zeros(6), wrench), self._reference).reference.T_world_desired
+        return self._pose.translation
+
+
+def admittance_figures(times: np.ndarray, errors: np.ndarray, offsets: np.ndarray, servo_hz: float) -> dict[str, float]:
+    """The arm-admittance figures from a run's tool-vs-model errors and tool offsets."""
     released = times > 4.8
     m, b, c = ADMITTANCE_GAINS.inertia[1, 1], ADMITTANCE_GAINS.damping[1, 1], ADMITTANCE_GAINS.stiffness[1, 1]
     return {
@@ -304,7 +323,7 @@ def admittance_guidance(duration: float = 8.0, recorder=None, progress=None) -> 
         "peak_offset": float(np.max(np.linalg.norm(offsets, axis=1))),
         "growth": decay_rate(times[released], offsets[released, 1]),
         "growth_model": -b / (2 * m),
-        "servo_hz": sim.servo_frequency,
+        "servo_hz": servo_hz,
         "admittance_hz": math.sqrt(c / m) / (2 * math.pi),
     }
 

@@ -13,8 +13,6 @@ from __future__ import annotations
 import contextlib
 import math
 import subprocess
-import sys
-import tempfile
 import time
 from typing import TYPE_CHECKING, Callable, Iterator
 
@@ -27,6 +25,7 @@ from interaction.trajectory import min_jerk
 from interaction.types import TaskDynamics
 from platforms.hexarotor.flight_controller import FlightSetpoint
 from sims.ports import free_port
+from sims.processes import child_process, interact_command, read
 from sims.report import Metric, ScenarioReport
 from sims.scenarios import RunOptions, register
 from sims.scenarios.hexarotor import HOVER, PERIOD, WALL_START_BODY, vehicle, wall_mission
@@ -40,24 +39,10 @@ TAKEOFF_ALTITUDE = HOVER[2]  # [m] above home
 @contextlib.contextmanager
 def vehicle_process(port: int, *, scene: str = "wall", lockstep: bool = True, max_wall_time: float = 300.0, spin: bool = False) -> Iterator[subprocess.Popen]:
     """``interact vehicle`` on udpin:127.0.0.1:``port`` as a child process, always stopped on exit."""
-    command = [sys.executable, "-m", "sims.cli", "vehicle", "--mavlink", f"udpin:127.0.0.1:{port}", "--scene", scene, "--max-wall-time", str(max_wall_time)]
-    if lockstep:
-        command.append("--lockstep")
-    if spin:
-        command.append("--spin")
-    log = tempfile.TemporaryFile()  # a file, not a pipe nobody reads: a chatty child can never block on it
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=log)
-    process.log = log
-    try:
+    arguments = ["vehicle", "--mavlink", f"udpin:127.0.0.1:{port}", "--scene", scene, "--max-wall-time", str(max_wall_time)]
+    arguments += ["--lockstep"] * lockstep + ["--spin"] * spin
+    with child_process(interact_command(*arguments)) as process:
         yield process
-    finally:
-        process.terminate()
-        try:
-            process.wait(timeout=5.0)
-        except subprocess.TimeoutExpired:
-            process.kill()
-            process.wait(timeout=5.0)
-        log.close()
 
 
 class MavlinkWallVehicle:
@@ -182,8 +167,7 @@ def run_hex_mavlink_wall(options: RunOptions) -> ScenarioReport:
         finally:
             client.close()
         if process.poll() is not None:
-            process.log.seek(0)
-            raise RuntimeError(f"the vehicle process exited early: {process.log.read().decode()[-2000:]}")
+            raise RuntimeError(f"the vehicle process exited early: {read(process.log)[-2000:]}")
     report.metrics += [
         Metric.at_most("force_rms_error_N", figures["force_rms_error"], 0.6, "N"),
         Metric.equal("contact_losses", figures["contact_losses"], 0.0),

@@ -1,0 +1,114 @@
+"""The controller side of a networked arm: ``interact controller`` runs this on any machine.
+
+Each joint state that arrives is answered by one command (torque or servo references, by the
+controller's interface) that names the state's seq. When several states queued up while the
+previous one was being computed, every one of them is still stepped through the controller, in
+order, so its integrators (an admittance's compliant frame, a force loop's integral, the
+resolved-rate reference) advance exactly as the plant's clock did; only the newest is answered
+(the others are counted ``superseded``): a controller never answers old data, and never loses
+time either. The controller is built from the first state it receives, so a law can start from
+where the arm is (bumpless: its first command is what holds the arm still).
+
+Presence: the subscriber is declared before this side's liveliness token, so when the plant sees
+the controller it can already hear it. The loop ends when the plant's token vanishes, after
+``max_wall_time``, or when no state came for ``silence_timeout``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Protocol
+
+import numpy as np
+
+from links.zenoh import wire
+from links.zenoh.endpoint import LinkEndpoint
+from platforms.arm.controllers import ArmAdmittanceController, ArmTorqueController
+from platforms.arm.model import ArmState
+
+ArmController = ArmTorqueController | ArmAdmittanceController
+
+
+class ControllerFactory(Protocol):
+    def __call__(self, first_state: ArmState, period: float) -> ArmController: ...
+
+
+class RemoteArmController:
+    """Answers the plant's states with commands (see the module docstring).
+
+    Args:
+        endpoint: the controller's side of the link.
+        make_controller: builds the platform controller from the first state and the period.
+        params: what the ``params`` queryable answers (law, gains; JSON-encodable).
+    """
+
+    def __init__(self, endpoint: LinkEndpoint, make_controller: ControllerFactory, *, params: dict) -> None:
+        keys = endpoint.keys
+        self.endpoint = endpoint
+        self.make_controller = make_controller
+        self.params = params
+        self.states = endpoint.inbox(keys.state, frozenset((wire.Kind.JOINT_STATE,)), backlog=256)
+        self._commands = endpoint.publisher(keys.command)
+        self.plant = endpoint.presence(keys.alive_plant)
+        endpoint.serve_json(keys.params, lambda: self.params)
+        endpoint.declare_presence(keys.alive_controller)
+        self.controller: ArmController | None = None
+        self.answered = 0
+        self.superseded = 0
+        self.compute_seconds: list[float] = []
+        self._seq = 0
+
+    def _step(self, message: wire.JointStateMessage, period: float):
+        state = ArmState(message.position, message.velocity, message.wrench_ext_tool, applied_torque=message.effort)
+        if self.controller is None:
+            self.controller = self.make_controller(state, period)
+        return self.controller.step(state)
+
+    def _answer(self, messages: list[wire.JointStateMessage], period: float) -> None:
+        started = time.perf_counter()
+        for message in messages[:-1]:
+            self._step(message, period)
+        self.superseded += len(messages) - 1
+        message = messages[-1]
+        command = self._step(message, period)
+        stream, seq, stamp, answers = self.endpoint.stream, self._seq, message.header.time, message.header.seq
+        if self.controller.interface == "torque":
+            payload = wire.encode_torque_command(stream, seq, stamp, answers, command.torque)
+        else:
+            payload = wire.encode_servo_command(stream, seq, stamp, answers, command.position, command.velocity, command.accel)
+        self._commands.put(payload)
+        self._seq += 1
+        self.answered += 1
+        self.compute_seconds.append(time.perf_counter() - started)
+
+    def run(self, *, max_wall_time: float = math.inf, plant_timeout: float = 10.0, silence_timeout: float = 2.0) -> dict:
+        """Serve until the plant goes away (or the limits); a summary of the run."""
+        if not self.plant.wait_alive(plant_timeout):
+            raise ConnectionError(f"no plant on {self.endpoint.keys.alive_plant} within {plant_timeout} s")
+        status = self.endpoint.query_json(self.endpoint.keys.status, timeout=plant_timeout)
+        if status is None:
+            raise ConnectionError(f"the plant did not answer on {self.endpoint.keys.status}")
+        period = float(status["period"])
+        start = time.perf_counter()
+        consumed = 0
+        while time.perf_counter() - start < max_wall_time:
+            arrivals, _ = self.states.wait(consumed, time.perf_counter() + min(silence_timeout, 0.1))
+            if arrivals == consumed:
+                if not self.plant.alive or time.perf_counter() - max(start, self.states.arrival_time) > silence_timeout:
+                    break
+                continue
+            consumed = arrivals
+            self._answer(self.states.take(), period)
+        return self.summary()
+
+    def summary(self) -> dict:
+        compute = np.array(self.compute_seconds) * 1e6
+        return {
+            "answered": self.answered,
+            "superseded_states": self.superseded,
+            "states": self.states.counts(),
+            "compute_us_p50": float(np.median(compute)) if len(compute) else None,
+            "compute_us_p99": float(np.percentile(compute, 99)) if len(compute) else None,
+        }
+

@@ -1,0 +1,191 @@
+"""One side of the Zenoh link: a session with the robot's publishers, inboxes, presence and queries.
+
+Subscriber callbacks run on a Zenoh thread: they only decode, check and store (an :class:`Inbox`),
+and wake the waiting control loop; nothing is published from inside a callback (a BLOCK put from
+a callback was seen to stall the session here). Every sample is validated on arrival: one that
+does not decode, or is of a kind the key does not carry, is dropped and counted (``malformed``);
+one older than what was already received is dropped and counted by the :class:`SequenceTracker`.
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import math
+import os
+import threading
+import time
+from typing import Callable
+
+import zenoh
+
+from links.zenoh.keys import RobotKeys
+from links.zenoh.sequence import SequenceTracker
+from links.zenoh.session import SessionOptions
+from links.zenoh.wire import Kind, Message, WireError, decode
+
+
+class Inbox:
+    """The valid messages on one key, newest last, with counters; a control loop waits on it.
+
+    Args:
+        kinds: the message kinds this key carries (others are malformed here).
+        backlog: how many unread messages are kept for :meth:`take` (older ones are dropped and
+            counted in ``overflowed``).
+    """
+
+    def __init__(self, kinds: frozenset[Kind], backlog: int = 1) -> None:
+        self.kinds = kinds
+        self._unread: collections.deque[Message] = collections.deque(maxlen=backlog)
+        self.overflowed = 0
+        self.tracker = SequenceTracker()
+        self.malformed = 0
+        self._latest: Message | None = None
+        self._arrivals = 0
+        self.arrival_time = -math.inf
+        """``time.perf_counter()`` when the newest message arrived."""
+        self._condition = threading.Condition()
+
+    def on_sample(self, sample: zenoh.Sample) -> None:
+        """Zenoh thread: decode, check, keep if newest, wake the waiter."""
+        try:
+            message = decode(sample.payload.to_bytes())
+        except WireError:
+            self.malformed += 1
+            return
+        if message.header.kind not in self.kinds:
+            self.malformed += 1
+            return
+        with self._condition:
+            if self.tracker.accept(message.header.stream, message.header.seq):
+                self.arrival_time = time.perf_counter()
+                if len(self._unread) == self._unread.maxlen:
+                    self.overflowed += 1
+                self._unread.append(message)
+                self._latest = message
+                self._arrivals += 1
+                self._condition.notify_all()
+
+    def latest(self) -> tuple[int, Message | None]:
+        """(arrivals so far, newest message)."""
+        with self._condition:
+            return self._arrivals, self._latest
+
+    def wait(self, after: int, deadline: float, accept: Callable[[Message], bool] | None = None) -> tuple[int, Message | None]:
+        """Wait until a message newer than arrival number ``after`` (and accepted by ``accept``)
+        is in, or ``time.perf_counter()`` passes ``deadline``; returns :meth:`latest` either way."""
+        with self._condition:
+            while True:
+                if self._arrivals > after:
+                    if accept is None or accept(self._latest):
+                        return self._arrivals, self._latest
+                    after = self._arrivals  # not the one we wait for: wait for a newer one
+                remaining = deadline - time.perf_counter()
+                if remaining <= 0:
+                    return self._arrivals, self._latest
+                self._condition.wait(remaining)
+
+    def take(self) -> list[Message]:
+        """The messages that arrived since the last take, oldest first (at most ``backlog``)."""
+        with self._condition:
+            unread = list(self._unread)
+            self._unread.clear()
+            return unread
+
+    def counts(self) -> dict[str, int]:
+        return {**self.tracker.counts(), "malformed": self.malformed, "overflowed": self.overflowed}
+
+
+class Presence:
+    """Whether a liveliness token is alive (history included, so a token that predates us counts)."""
+
+    def __init__(self, session: zenoh.Session, key: str) -> None:
+        self.alive = False
+        self.appeared = 0
+        self.vanished = 0
+        self._changed = threading.Event()
+        self._subscriber = session.liveliness().declare_subscriber(key, self._on_sample, history=True)
+
+    def _on_sample(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            self.alive = True
+            self.appeared += 1
+        else:
+            self.alive = False
+            self.vanished += 1
+        self._changed.set()
+
+    def wait_alive(self, timeout: float) -> bool:
+        end = time.perf_counter() + timeout
+        while not self.alive:
+            remaining = end - time.perf_counter()
+            if remaining <= 0:
+                return False
+            self._changed.wait(min(remaining, 0.05))
+            self._changed.clear()
+        return True
+
+
+class LinkEndpoint:
+    """A Zenoh session bound to one robot's keys (:mod:`links.zenoh.keys`).
+
+    Args:
+        options: how to open the session.
+        keys: the robot's key expressions.
+    """
+
+    def __init__(self, options: SessionOptions, keys: RobotKeys) -> None:
+        self.options = options
+        self.keys = keys
+        self.session = options.open()
+        self.stream = int.from_bytes(os.urandom(4), "little")
+        """This sender's stream id (:mod:`links.zenoh.wire`): new at every start."""
+        self._declared: list = []
+
+    def publisher(self, key: str) -> zenoh.Publisher:
+        """A publisher for control traffic: congestion control BLOCK, express, real-time priority."""
+        publisher = self.session.declare_publisher(key, congestion_control=zenoh.CongestionControl.BLOCK, express=True, priority=zenoh.Priority.REAL_TIME)
+        self._declared.append(publisher)
+        return publisher
+
+    def inbox(self, key: str, kinds: frozenset[Kind], backlog: int = 1) -> Inbox:
+        inbox = Inbox(kinds, backlog)
+        self._declared.append(self.session.declare_subscriber(key, inbox.on_sample))
+        return inbox
+
+    def declare_presence(self, key: str) -> None:
+        """Declare this side's liveliness token (it vanishes when the session closes or the process dies)."""
+        self._declared.append(self.session.liveliness().declare_token(key))
+
+    def presence(self, key: str) -> Presence:
+        return Presence(self.session, key)
+
+    def serve_json(self, key: str, answer: Callable[[], dict]) -> None:
+        """A queryable that replies with ``answer()`` as JSON."""
+
+        def reply(query: zenoh.Query) -> None:
+            query.reply(key, json.dumps(answer()).encode(), encoding=zenoh.Encoding.APPLICATION_JSON)
+
+        self._declared.append(self.session.declare_queryable(key, reply))
+
+    def query_json(self, key: str, timeout: float = 1.0) -> dict | None:
+        """The first JSON reply to a get on ``key`` (None if nobody answered within ``timeout``)."""
+        for reply in self.session.get(key, timeout=timeout):
+            if reply.ok is not None:
+                return json.loads(reply.ok.payload.to_bytes())
+        return None
+
+    def close(self) -> None:
+        for entity in reversed(self._declared):
+            try:
+                entity.undeclare()
+            except zenoh.ZError:
+                pass
+        self._declared.clear()
+        self.session.close()
+
+    def __enter__(self) -> "LinkEndpoint":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

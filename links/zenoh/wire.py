@@ -1,0 +1,176 @@
+"""The compact binary layout of the Zenoh link (version 1): what each key carries, byte for byte.
+
+Every payload is little-endian and starts with the same 20-byte header:
+
+====== ====== ============ =====================================================================
+offset bytes  type         field
+====== ====== ============ =====================================================================
+0      2      ``b"IC"``    magic
+2      1      u8           layout version (1)
+3      1      u8           kind (:class:`Kind`)
+4      4      u32          stream: a random id the sender draws when it starts, so a restarted
+                           sender is a new stream, not a sequence running backwards
+8      4      u32          seq: +1 per message of this kind on this stream (wraps at 2³²)
+12     8      f64          time [s]: the plant's clock (simulated or hardware time) of the state
+                           the message is, or answers
+====== ====== ============ =====================================================================
+
+then the body, all f64 unless noted, n = the number of joints (6 for the arm):
+
+``JOINT_STATE`` (``<ns>/<robot>/state``, plant → controller)
+    u16 n, u16 mode (:class:`PlantMode`), q[n] [rad], q̇[n] [rad/s], τ_applied[n] [N·m] (the
+    torque the plant applied over the last period), wrench[6] (the F/T reading: the
+    environment's wrench on the tool, about the tool tip, tool frame, (f, τ) [N, N·m]).
+``WRENCH`` (``<ns>/<robot>/wrench``, plant → anyone)
+    wrench[6], as in ``JOINT_STATE``, with that state's seq.
+``TORQUE_COMMAND`` (``<ns>/<robot>/command``, controller → plant)
+    u32 answers (the seq of the state it was computed from), u16 n, u16 reserved (0), τ[n] [N·m].
+``SERVO_COMMAND`` (same key)
+    u32 answers, u16 n, u16 reserved (0), q_r[n] [rad], q̇_r[n] [rad/s], q̈_r[n] [rad/s²]: the
+    references of the embedded joint servo.
+
+A payload whose magic, version, kind or length is wrong, or whose numbers are not finite, raises
+:class:`WireError` (the receiver drops it and counts it); nothing here clips or repairs a value.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import struct
+from typing import NamedTuple
+
+import numpy as np
+
+MAGIC = b"IC"
+VERSION = 1
+HEADER = struct.Struct("<2sBBIId")
+_JOINT_HEAD = struct.Struct("<HH")
+_COMMAND_HEAD = struct.Struct("<IHH")
+
+
+class WireError(ValueError):
+    """A payload that is not a valid version-1 message of the expected kind."""
+
+
+class Kind(enum.IntEnum):
+    JOINT_STATE = 1
+    WRENCH = 2
+    TORQUE_COMMAND = 3
+    SERVO_COMMAND = 4
+
+
+class PlantMode(enum.IntEnum):
+    """What the plant did over the last period."""
+
+    WAITING = 0
+    """No command yet (the plant holds its initial position)."""
+    TORQUE = 1
+    SERVO = 2
+    HOLD = 3
+    """The command deadline passed: the plant holds the position it had when it tripped."""
+
+
+class Header(NamedTuple):
+    kind: Kind
+    stream: int
+    seq: int
+    time: float
+
+
+class JointStateMessage(NamedTuple):
+    header: Header
+    mode: PlantMode
+    position: np.ndarray
+    velocity: np.ndarray
+    effort: np.ndarray
+    wrench_ext_tool: np.ndarray
+
+
+class WrenchMessage(NamedTuple):
+    header: Header
+    wrench_ext_tool: np.ndarray
+
+
+class TorqueCommandMessage(NamedTuple):
+    header: Header
+    answers: int
+    torque: np.ndarray
+
+
+class ServoCommandMessage(NamedTuple):
+    header: Header
+    answers: int
+    position: np.ndarray
+    velocity: np.ndarray
+    accel: np.ndarray
+
+
+Message = JointStateMessage | WrenchMessage | TorqueCommandMessage | ServoCommandMessage
+
+
+def _header(kind: Kind, stream: int, seq: int, time: float) -> bytes:
+    return HEADER.pack(MAGIC, VERSION, kind, stream, seq & 0xFFFFFFFF, time)
+
+
+def _floats(*arrays: np.ndarray) -> bytes:
+    return np.concatenate(arrays).astype("<f8", copy=False).tobytes()
+
+
+def encode_joint_state(stream: int, seq: int, time: float, mode: PlantMode, position: np.ndarray, velocity: np.ndarray, effort: np.ndarray, wrench_ext_tool: np.ndarray) -> bytes:
+    return _header(Kind.JOINT_STATE, stream, seq, time) + _JOINT_HEAD.pack(len(position), mode) + _floats(position, velocity, effort, wrench_ext_tool)
+
+
+def encode_wrench(stream: int, seq: int, time: float, wrench_ext_tool: np.ndarray) -> bytes:
+    return _header(Kind.WRENCH, stream, seq, time) + _floats(wrench_ext_tool)
+
+
+def encode_torque_command(stream: int, seq: int, time: float, answers: int, torque: np.ndarray) -> bytes:
+    return _header(Kind.TORQUE_COMMAND, stream, seq, time) + _COMMAND_HEAD.pack(answers & 0xFFFFFFFF, len(torque), 0) + _floats(torque)
+
+
+def encode_servo_command(stream: int, seq: int, time: float, answers: int, position: np.ndarray, velocity: np.ndarray, accel: np.ndarray) -> bytes:
+    return _header(Kind.SERVO_COMMAND, stream, seq, time) + _COMMAND_HEAD.pack(answers & 0xFFFFFFFF, len(position), 0) + _floats(position, velocity, accel)
+
+
+def _values(payload: bytes, offset: int, count: int) -> np.ndarray:
+    if len(payload) != offset + 8 * count:
+        raise WireError(f"expected {offset + 8 * count} bytes, got {len(payload)}")
+    values = np.frombuffer(payload, dtype="<f8", offset=offset).astype(float)
+    if not math.isfinite(float(values.dot(values))):
+        raise WireError("non-finite value")
+    return values
+
+
+def decode(payload: bytes) -> Message:
+    """Parse one payload (any kind), checking everything the layout fixes."""
+    if len(payload) < HEADER.size:
+        raise WireError(f"{len(payload)} bytes is shorter than the header")
+    magic, version, kind, stream, seq, time = HEADER.unpack_from(payload)
+    if magic != MAGIC or version != VERSION:
+        raise WireError(f"not a version-{VERSION} message (magic {magic!r}, version {version})")
+    if not math.isfinite(time):
+        raise WireError("non-finite time")
+    try:
+        header = Header(Kind(kind), stream, seq, time)
+    except ValueError:
+        raise WireError(f"unknown kind {kind}") from None
+    offset = HEADER.size
+    if header.kind is Kind.WRENCH:
+        return WrenchMessage(header, _values(payload, offset, 6))
+    if header.kind is Kind.JOINT_STATE:
+        if len(payload) < offset + _JOINT_HEAD.size:
+            raise WireError("truncated joint state")
+        n, mode = _JOINT_HEAD.unpack_from(payload, offset)
+        if mode not in PlantMode._value2member_map_:
+            raise WireError(f"unknown plant mode {mode}")
+        values = _values(payload, offset + _JOINT_HEAD.size, 3 * n + 6)
+        return JointStateMessage(header, PlantMode(mode), values[:n], values[n : 2 * n], values[2 * n : 3 * n], values[3 * n :])
+    if len(payload) < offset + _COMMAND_HEAD.size:
+        raise WireError("truncated command")
+    answers, n, _ = _COMMAND_HEAD.unpack_from(payload, offset)
+    offset += _COMMAND_HEAD.size
+    if header.kind is Kind.TORQUE_COMMAND:
+        return TorqueCommandMessage(header, answers, _values(payload, offset, n))
+    values = _values(payload, offset, 3 * n)
+    return ServoCommandMessage(header, answers, values[:n], values[n : 2 * n], values[2 * n :])

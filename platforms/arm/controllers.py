@@ -1,0 +1,102 @@
+"""One controller tick of the arm, for either actuation interface, with no plant attached.
+
+The same objects run in-process (the MuJoCo scenarios) and in a controller process on another
+machine (``interact controller``): a measured :class:`~platforms.arm.model.ArmState` goes in,
+a command for one of the arm's two interfaces comes out.
+
+* :class:`ArmTorqueController`: the torque interface. Task space at the tool (Λ, μ, γ), a
+  wrench-level law from the core, then :class:`~platforms.arm.actuation.TorqueMap`.
+* :class:`ArmAdmittanceController`: the embedded position servo (seed 001: admittance is the law
+  for an arm whose servo the controller cannot bypass). F/T wrench → the core's
+  :class:`~interaction.admittance.SpatialAdmittance` (compliant frame Σ_t) → resolved-rate
+  inverse kinematics → joint references (q_r, q̇_r, q̈_r) for the servo.
+
+Safe action on a non-finite joint state: the torque controller repeats its last torque
+(``TorqueMap.hold``), the admittance controller repeats its last joint reference with zero
+velocity and acceleration (the servo then holds position); both flag ``INVALID_MEASUREMENT``.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, NamedTuple
+
+import numpy as np
+
+from interaction.admittance import SpatialAdmittance
+from interaction.gains import ImpedanceGains
+from interaction.types import Fault, PoseReference, TaskDynamics, ToolState, TorqueCommand, WrenchCommand
+from platforms.arm.actuation import TorqueMap
+from platforms.arm.inverse_kinematics import ResolvedRate
+from platforms.arm.model import ArmModel, ArmState
+from platforms.arm.task_space import ArmTaskSpace
+
+LawStep = Callable[[ToolState, TaskDynamics], WrenchCommand]
+"""A wrench-level law bound to its reference: (tool state, task dynamics) → actuator wrench."""
+
+
+class ServoReference(NamedTuple):
+    """Joint references for the embedded position servo (as UR's servoj) [rad, rad/s, rad/s²]."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    accel: np.ndarray
+    fault: Fault = Fault.NONE
+
+
+class ArmTorqueController:
+    """Measured joint state and F/T → limited joint torques, through a wrench-level law.
+
+    Args:
+        model: the arm model.
+        law_step: the law and its reference (see :data:`LawStep`).
+        period: control period [s] (the torque-rate limit acts per period).
+        joint_accel: pass the measured q̈ on to the tool state (the joint-dynamics formulation).
+    """
+
+    interface = "torque"
+
+    def __init__(self, model: ArmModel, law_step: LawStep, *, period: float, joint_accel: bool = False) -> None:
+        self.task = ArmTaskSpace(model)
+        self.torque_map = TorqueMap(self.task, period=period)
+        self.law_step = law_step
+        self.joint_accel = joint_accel
+        self.last_state: ToolState | None = None
+        """The tool state of the last valid tick."""
+
+    def step(self, measured: ArmState) -> TorqueCommand:
+        """One tick: τ for the coming period."""
+        if not self.task.update(measured.position, measured.velocity):
+            return self.torque_map.hold()
+        tool = self.task.tool_state(measured.wrench_ext_tool, measured.acceleration if self.joint_accel else None)
+        self.last_state = tool
+        return self.torque_map.torques(self.law_step(tool, self.task.dynamics), measured.velocity)
+
+
+class ArmAdmittanceController:
+    """Measured joint state and F/T → joint references for the embedded servo (seed 000/001).
+
+    Args:
+        model: the arm model.
+        gains: the admittance's 𝔐, 𝔅, 𝔎 (tool frame, translation first).
+        reference: the rest pose Σ_d the admittance springs back to (and its motion).
+        q0: the joint position the resolved-rate reference starts from (the measured one, so the
+            first reference is where the arm is: a bumpless start).
+        period: control period [s].
+    """
+
+    interface = "servo"
+
+    def __init__(self, model: ArmModel, gains: ImpedanceGains, reference: PoseReference, q0: np.ndarray, *, period: float) -> None:
+        self.task = ArmTaskSpace(model)
+        self.admittance = SpatialAdmittance(gains, period=period)
+        self.inner = ResolvedRate(model, q0, period=period)
+        self.reference = reference
+        self._zero = np.zeros(model.nv)
+
+    def step(self, measured: ArmState) -> ServoReference:
+        """One tick: the joint reference for the coming period."""
+        if not self.task.update_kinematics(measured.position, measured.velocity):
+            return ServoReference(self.inner.position.copy(), self._zero, self._zero, Fault.INVALID_MEASUREMENT)
+        compliant = self.admittance.step(self.task.tool_state(measured.wrench_ext_tool), self.reference)
+        position, velocity, accel = self.inner.step(compliant.reference)
+        return ServoReference(position, velocity, accel, compliant.fault)

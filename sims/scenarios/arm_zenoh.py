@@ -1,0 +1,101 @@
+"""A networked deployment of arm-admittance: the plant and the controller are two processes on Zenoh.
+
+``interact arm-server`` (the MuJoCo arm with its embedded servo and the guiding hand) and
+``interact controller --law admittance`` run as children of this one, over TCP loopback, at 500 Hz
+in real time: the plant's clock does not wait for the network. The figures come from the plant's
+trace, compared with the admittance model exactly as in-process ``arm-admittance`` does, and with an
+in-process run at the same 500 Hz (the network's cost: the ratio) and at 1 kHz (the rate's cost).
+"""
+
+from __future__ import annotations
+
+import socket
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from platforms.arm.model import HOME
+from sims.arm import ArmSim, build_arm_model
+from sims.ports import free_port
+from sims.processes import child_process, interact_command, last_json_line, read
+from sims.report import Metric, ScenarioReport
+from sims.scenarios import RunOptions, register
+from sims.scenarios.arm import PERIOD, AdmittanceModel, admittance_figures, admittance_guidance
+
+ZENOH_RATE = 500.0  # [Hz]
+
+
+def networked_admittance(duration: float = 8.0, progress=None) -> dict:
+    """Run plant and controller as two processes; the plant's trace and both summaries."""
+    endpoint = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
+    wall_limit = 4 * duration + 30.0
+    with tempfile.TemporaryDirectory() as folder:
+        trace_path = Path(folder) / "trace.npz"
+        server_arguments = ["arm-server", "--listen", endpoint, "--rate", str(ZENOH_RATE), "--hand", "guide", "--duration", str(duration)]
+        server_arguments += ["--wait-for-controller", "30", "--max-wall-time", str(wall_limit), "--trace", str(trace_path)]
+        controller_arguments = ["controller", "--connect", endpoint, "--law", "admittance", "--max-wall-time", str(wall_limit + 30)]
+        with child_process(interact_command(*server_arguments)) as server, child_process(interact_command(*controller_arguments)) as controller:
+            started = time.monotonic()
+            while server.poll() is None and time.monotonic() - started < wall_limit + 30:
+                if progress is not None:
+                    progress.update(min(time.monotonic() - started, duration), duration)
+                time.sleep(0.1)
+            try:
+                controller.wait(timeout=10.0)
+            except Exception:
+                pass
+            if server.returncode != 0 or not trace_path.exists():
+                raise RuntimeError(f"arm-server failed ({server.returncode}): {read(server.log)[-2000:]}")
+            plant = last_json_line(read(server.out))
+            remote = last_json_line(read(controller.out))
+        trace = dict(np.load(trace_path))
+    return {"plant": plant, "controller": remote, "trace": trace}
+
+
+def tracking_figures(trace: dict, period: float) -> dict[str, float]:
+    """arm-admittance's figures from a plant trace: the tool against the admittance model."""
+    T_desired = ArmSim(build_arm_model(None), HOME).tool_tip_pose()
+    model = AdmittanceModel(T_desired, period)
+    predicted = np.array([model.step(force) for force in trace["hand_force"]])
+    tool = trace["tool_position"]
+    return admittance_figures(trace["time"], np.linalg.norm(tool - predicted, axis=1), tool - T_desired.translation, 25.0)
+
+
+@register("arm-zenoh-admittance", "arm-admittance with plant and controller in two processes over Zenoh at 500 Hz, against in-process")
+def run_arm_zenoh_admittance(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("arm-zenoh-admittance")
+    duration = options.duration or 8.0
+    options.progress.start("plant + controller over Zenoh")
+    run = networked_admittance(duration, options.progress)
+    period = 1.0 / ZENOH_RATE
+    networked = tracking_figures(run["trace"], period)
+    in_process = admittance_guidance(duration, period=period)
+    in_process_1khz = admittance_guidance(duration, period=PERIOD)
+    plant, commands = run["plant"], run["plant"]["commands"]
+    ticks = plant["tick"]
+    for name, series in (("tool_position", run["trace"]["tool_position"]), ("hand_force", run["trace"]["hand_force"])):
+        for k in range(0, len(series), 5):
+            options.recorder.log(f"arm_zenoh_admittance/{name}", float(run["trace"]["time"][k]), series[k])
+    report.metrics += [
+        Metric.at_most("tracking_rmse_m", networked["tracking_rmse"], 0.002, "m"),
+        Metric.at_most("rmse_ratio_vs_inprocess", networked["tracking_rmse"] / in_process["tracking_rmse"], 1.10, "1"),
+        Metric.equal("commands_lost", float(commands["lost"]), 0.0),
+        Metric.at_most("oscillation_growth", networked["growth"], 0.0, "1/s"),
+        Metric.reported("rmse_inprocess_500hz_m", in_process["tracking_rmse"], "m"),
+        Metric.reported("rmse_ratio_vs_inprocess_1khz", networked["tracking_rmse"] / in_process_1khz["tracking_rmse"], "1"),
+        Metric.reported("late_commands_per_1e4_ticks", 1e4 * plant["late_commands"] / ticks, "1"),
+        Metric.reported("held_ticks", float(plant["held_ticks"]), "1"),
+        Metric.reported("round_trip_ms_p50", plant["round_trip_ms_p50"], "ms"),
+        Metric.reported("round_trip_ms_p99", plant["round_trip_ms_p99"], "ms"),
+        Metric.reported("controller_compute_us_p50", run["controller"]["compute_us_p50"], "µs"),
+        Metric.reported("states_superseded_at_controller", float(run["controller"]["superseded_states"]), "1"),
+    ]
+    report.notes.append(
+        "round trip = the plant's state leaving → the answering command arriving (plant clock); a command that misses"
+        " its period is replaced by the newest earlier one (late), and none for the deadline holds the arm."
+        " The 1 kHz ratio shows the cost of the rate, not of the network."
+    )
+    options.recorder.save()
+    return report
