@@ -1,0 +1,154 @@
+"""Zenoh link benchmarks: one-way latency between two processes, and closed-loop deadline misses.
+
+One-way latency: a publisher process puts 100-byte payloads at 1 kHz; a subscriber process notes
+when each arrives. Both read CLOCK_MONOTONIC, which is one clock for every process on a machine, so
+arrival − departure is the one-way time itself, not half a round trip. Configurations: Zenoh peer
+over TCP (the package's default), the same with Zenoh's low-latency transport, Zenoh over UDP
+unicast, and a raw UDP socket as the floor.
+
+Closed loop: ``interact arm-server`` and ``interact controller --law impedance`` (torque
+interface) for 10⁴ ticks; a deadline miss is a tick whose answer did not arrive within its period.
+
+    python benchmarks/zenoh_link.py            # all
+    python benchmarks/zenoh_link.py --skip-loop
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import socket
+import struct
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+PAYLOAD = 100
+STAMP = struct.Struct("<qI")
+
+
+def _now() -> int:
+    return time.clock_gettime_ns(time.CLOCK_MONOTONIC)
+
+
+def _options(transport: str, port: int, role: str):
+    from links.zenoh.session import SessionOptions
+
+    if transport == "zenoh-unix":
+        endpoint = (f"unixsock-stream//tmp/interaction-bench-{port}.sock",)
+    else:
+        endpoint = (f"{'udp' if transport == 'zenoh-udp' else 'tcp'}/127.0.0.1:{port}",)
+    low_latency = transport in ("zenoh-lowlatency", "zenoh-unix")
+    return SessionOptions(listen=endpoint, low_latency=low_latency) if role == "sub" else SessionOptions(connect=endpoint, low_latency=low_latency)
+
+
+def subscriber(transport: str, port: int, count: int) -> None:
+    """Child process: receive ``count`` messages, print the one-way latencies (µs) as JSON."""
+    latencies: list[float] = []
+    if transport == "udp":
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            sock.bind(("127.0.0.1", port))
+            sock.settimeout(10.0)
+            print("ready", flush=True)
+            while len(latencies) < count:
+                data = sock.recv(2048)
+                latencies.append((_now() - STAMP.unpack_from(data)[0]) / 1e3)
+    else:
+        import zenoh
+
+        session = _options(transport, port, "sub").open()
+        done = []
+
+        def on_sample(sample: zenoh.Sample) -> None:
+            latencies.append((_now() - STAMP.unpack_from(sample.payload.to_bytes())[0]) / 1e3)
+            if len(latencies) >= count:
+                done.append(True)
+
+        subscriber_ = session.declare_subscriber("bench/oneway", on_sample)
+        print("ready", flush=True)
+        end = time.monotonic() + 60
+        while not done and time.monotonic() < end:
+            time.sleep(0.05)
+        subscriber_.undeclare()
+        session.close()
+    print(json.dumps(latencies[:count]), flush=True)
+
+
+def one_way(transport: str, count: int = 5000, rate: float = 1000.0) -> dict[str, float]:
+    from sims.ports import free_port
+
+    port = free_port(socket.SOCK_DGRAM if transport in ("udp", "zenoh-udp") else socket.SOCK_STREAM)
+    child = subprocess.Popen([sys.executable, __file__, "--child", transport, str(port), str(count + 200)], stdout=subprocess.PIPE, text=True)
+    try:
+        assert child.stdout.readline().strip() == "ready"
+        if transport == "udp":
+            sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            send = lambda data: sender.sendto(data, ("127.0.0.1", port))  # noqa: E731
+        else:
+            import zenoh
+
+            session = _options(transport, port, "pub").open()
+            publisher = session.declare_publisher("bench/oneway", congestion_control=zenoh.CongestionControl.BLOCK, express=True, priority=zenoh.Priority.REAL_TIME)
+            send = publisher.put
+            time.sleep(1.0)
+        padding = bytes(PAYLOAD - STAMP.size)
+        start = time.perf_counter()
+        for k in range(count + 200):
+            while time.perf_counter() < start + k / rate:
+                time.sleep(max(0.0, start + k / rate - time.perf_counter() - 50e-6))
+            send(STAMP.pack(_now(), k) + padding)
+        latencies = np.array(json.loads(child.stdout.readline()))[200:]  # the first 200: warm-up
+        if transport != "udp":
+            session.close()
+    finally:
+        child.kill()
+        child.wait()
+    return {"p50_us": float(np.median(latencies)), "p99_us": float(np.percentile(latencies, 99)), "max_us": float(latencies.max()), "n": len(latencies)}
+
+
+def closed_loop(rate: float, seconds: float) -> dict[str, float]:
+    from sims.ports import free_port
+    from sims.processes import child_process, interact_command, last_json_line, read
+
+    endpoint = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
+    server = interact_command("arm-server", "--listen", endpoint, "--rate", str(rate), "--duration", str(seconds), "--wait-for-controller", "30", "--max-wall-time", str(4 * seconds + 30))
+    with child_process(server) as plant, child_process(interact_command("controller", "--connect", endpoint, "--law", "impedance")):
+        plant.wait(timeout=4 * seconds + 60)
+        status = last_json_line(read(plant.out))
+    ticks = status["tick"]
+    return {
+        "rate_hz": rate,
+        "ticks": ticks,
+        "late_per_1e4": 1e4 * status["late_commands"] / ticks,
+        "held_per_1e4": 1e4 * status["held_ticks"] / ticks,
+        "round_trip_ms_p50": status["round_trip_ms_p50"],
+        "round_trip_ms_p99": status["round_trip_ms_p99"],
+        "commands_lost": status["commands"]["lost"],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--child", nargs=3, metavar=("TRANSPORT", "PORT", "COUNT"), help=argparse.SUPPRESS)
+    parser.add_argument("--count", type=int, default=5000)
+    parser.add_argument("--skip-loop", action="store_true")
+    args = parser.parse_args()
+    if args.child:
+        subscriber(args.child[0], int(args.child[1]), int(args.child[2]))
+        return
+    print(f"one-way latency, {PAYLOAD}-byte payloads at 1 kHz, {args.count} messages (µs)")
+    for transport in ("zenoh-tcp", "zenoh-lowlatency", "zenoh-unix", "zenoh-udp", "udp"):
+        result = one_way(transport, args.count)
+        print(f"  {transport:<18} p50 {result['p50_us']:7.1f}  p99 {result['p99_us']:7.1f}  max {result['max_us']:8.1f}")
+    if not args.skip_loop:
+        print("closed loop: arm-server + controller --law impedance, 10⁴ ticks")
+        for rate in (500.0, 1000.0):
+            result = closed_loop(rate, 1e4 / rate)
+            print("  " + json.dumps(result))
+
+
+if __name__ == "__main__":
+    sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1]))
+    main()
