@@ -12,6 +12,10 @@ for the command that answers seq k until the period ends, then applies one of:
   the servo keeps the last applied torque as feed-forward (τ = τ_trip − b_trip + servo terms), so
   the torque does not jump at the trip even when the arm is pushed or carries a load.
 
+The plant obeys one controller: the first command stream it hears owns it, and commands from any
+other stream are dropped and counted (``foreign``) until the owner has tripped the watchdog; then
+whoever speaks next takes over (a restarted controller is a new stream).
+
 It runs in real time (the physics of a period is computed as soon as the command is in, and the
 next state leaves when the period is over), so a late or missing controller costs what it would
 cost a real arm. Status (JSON) answers queries on ``<ns>/<robot>/status`` and is published there at
@@ -69,10 +73,8 @@ class ArmServer:
         self._state_publisher = endpoint.publisher(keys.state)
         self._wrench_publisher = endpoint.publisher(keys.wrench)
         self._status_publisher = endpoint.session.declare_publisher(keys.status)
-        self.commands = endpoint.inbox(keys.command, _COMMAND_KINDS)
+        self.commands = endpoint.inbox(keys.command, _COMMAND_KINDS, single_sender=True)
         self.controller = endpoint.presence(keys.alive_controller)
-        endpoint.declare_presence(keys.alive_plant)
-        endpoint.serve_json(keys.status, self.status)
         self.mirror = None if ros2_domain is None else Ros2Mirror(endpoint.session, keys, domain=ros2_domain, topics=("joint_states", "tool_wrench"))
         self.mode = PlantMode.WAITING
         self.tick = 0
@@ -89,6 +91,8 @@ class ArmServer:
         """Seconds from a state leaving to its answer arriving, one per answered tick."""
         self.trace: dict[str, list] = {"time": [], "tool_position": [], "hand_force": [], "torque": [], "mode": [], "fresh": []}
         self._fresh = False
+        endpoint.serve_json(keys.status, self.status)  # once status() has everything it reads
+        endpoint.declare_presence(keys.alive_plant)  # last: whoever sees it can already query and hear us
 
     def status(self) -> dict:
         """The plant's status (also the queryable's JSON reply)."""
@@ -152,6 +156,7 @@ class ArmServer:
         else:
             if self.mode in (PlantMode.TORQUE, PlantMode.SERVO):
                 self.watchdog_trips += 1
+                self.commands.release()  # the controller is gone: the next one to speak takes over
                 self.hold_position = sim.data.qpos[:n].copy()
                 torque_mode = self.mode is PlantMode.TORQUE
                 self._hold_feedforward = self.applied_torque - sim.servo_bias_torque() if torque_mode else None

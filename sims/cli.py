@@ -232,8 +232,9 @@ def arm_server_command(rate, torque_deadline, servo_deadline, hand, wait_for_con
 @main.command("controller")
 @_zenoh_options("connect")
 @click.option("--law", type=click.Choice(["admittance", "impedance"]), required=True, help="admittance: servo interface (hand guiding); impedance: torque interface (hold pose).")
+@click.option("--plant-timeout", type=click.FloatRange(min=0.0, min_open=True), default=10.0, show_default=True, help="Give up if no plant is present within this many seconds.")
 @_MAX_WALL_TIME
-def controller_command(law: str, max_wall_time: float | None, **link) -> None:
+def controller_command(law: str, plant_timeout: float, max_wall_time: float | None, **link) -> None:
     """Run an interaction controller for a remote arm over Zenoh (see links.zenoh.controller)."""
     import math
 
@@ -244,7 +245,7 @@ def controller_command(law: str, max_wall_time: float | None, **link) -> None:
     node = RemoteArmController(endpoint, arm_laws.LAWS[law], params=arm_laws.params(law))
     click.echo(f"controller: {law} for {endpoint.keys.namespace}/{endpoint.keys.robot}", err=True)
     try:
-        click.echo(json.dumps(node.run(max_wall_time=max_wall_time or math.inf)))
+        click.echo(json.dumps(node.run(max_wall_time=max_wall_time or math.inf, plant_timeout=plant_timeout)))
     except ConnectionError as error:
         raise click.ClickException(str(error)) from None
     except KeyboardInterrupt:

@@ -3,6 +3,7 @@
 * arm-zenoh-admittance meets its figures against the in-process run;
 * killing the controller makes the arm hold within the deadline, and a restarted controller
   resumes without a jump in torque (bumpless), while a hand pushes the tool with 15 N;
+* garbage and a second, foreign command stream on the command key are dropped and counted;
 * the ROS 2 mirror of the running server reads back with an independent CDR decoder and agrees
   with the compact state of the same instant.
 """
@@ -62,6 +63,11 @@ def test_controller_killed_holds_within_deadline_and_restart_is_bumpless(tmp_pat
         with child_process(server_command) as server:
             with child_process(controller_command) as first:
                 assert _wait_for(lambda: (observer.query_json(KEYS.status, 0.2) or {}).get("time", 0.0) > 1.5, 30.0), read(server.log)
+                intruder = observer.publisher(KEYS.command)
+                for k in range(5):  # a second controller with a full-scale torque, and junk
+                    intruder.put(wire.encode_torque_command(observer.stream, k, 0.0, 0, np.full(6, 100.0)))
+                    intruder.put(b"not a command")
+                time.sleep(0.1)
                 first.send_signal(signal.SIGKILL)  # no goodbye: the token vanishes, the commands stop
                 assert _wait_for(lambda: (observer.query_json(KEYS.status, 0.2) or {}).get("mode") == "hold", 5.0)
             time.sleep(0.3)
@@ -94,6 +100,8 @@ def test_controller_killed_holds_within_deadline_and_restart_is_bumpless(tmp_pat
     assert resume_jump < 0.5, resume_jump
     assert np.max(np.linalg.norm(tool[trip:] - tool[trip], axis=1)) < 1e-3  # held, and still after the restart
     assert status["commands"]["streams"] == 2 and status["commands"]["lost"] == 0
+    assert status["commands"]["foreign"] == 5 and status["commands"]["malformed"] == 5
+    assert np.max(np.abs(torque[last_fresh - 100 : last_fresh])) < 60.0  # the intruder's 100 N·m never reached a joint
 
     # The ROS 2 mirror, decoded independently, is the compact state of the same instant.
     by_time = {round(message.header.time, 6): message for message in states}
@@ -110,3 +118,11 @@ def test_controller_killed_holds_within_deadline_and_restart_is_bumpless(tmp_pat
         assert np.allclose(decoded["effort"], message.effort, atol=0, rtol=0)
     assert matched >= 20
 
+
+
+def test_controller_without_a_plant_says_so_and_exits() -> None:
+    endpoint = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
+    with child_process(interact_command("controller", "--connect", endpoint, "--law", "impedance", "--plant-timeout", "1")) as controller:
+        controller.wait(timeout=20.0)
+        assert controller.returncode == 1
+        assert "no plant on interaction/arm/alive/plant within 1.0 s" in read(controller.log)

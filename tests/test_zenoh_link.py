@@ -150,8 +150,8 @@ def test_state_flows_and_malformed_samples_are_counted(pair) -> None:
 def test_presence_and_queries(pair) -> None:
     plant, controller = pair
     seen = controller.presence(KEYS.alive_plant)
-    plant.declare_presence(KEYS.alive_plant)
     plant.serve_json(KEYS.status, lambda: {"mode": "hold", "tick": 3})
+    plant.declare_presence(KEYS.alive_plant)  # after the queryable: seeing the token means it answers
     assert seen.wait_alive(3.0)
     assert controller.query_json(KEYS.status) == {"mode": "hold", "tick": 3}
     assert controller.query_json(KEYS.params, timeout=0.3) is None  # nobody serves it

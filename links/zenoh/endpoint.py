@@ -32,10 +32,16 @@ class Inbox:
         kinds: the message kinds this key carries (others are malformed here).
         backlog: how many unread messages are kept for :meth:`take` (older ones are dropped and
             counted in ``overflowed``).
+        single_sender: follow one sender only: once a stream is accepted, messages of any other
+            stream are dropped (counted ``foreign``) until :meth:`release` — a plant obeys one
+            controller, and a second one (or a stale instance) cannot fight it.
     """
 
-    def __init__(self, kinds: frozenset[Kind], backlog: int = 1) -> None:
+    def __init__(self, kinds: frozenset[Kind], backlog: int = 1, *, single_sender: bool = False) -> None:
         self.kinds = kinds
+        self.single_sender = single_sender
+        self.foreign = 0
+        self._released = True
         self._unread: collections.deque[Message] = collections.deque(maxlen=backlog)
         self.overflowed = 0
         self.tracker = SequenceTracker()
@@ -57,6 +63,10 @@ class Inbox:
             self.malformed += 1
             return
         with self._condition:
+            if self.single_sender and message.header.stream != self.tracker.stream and not self._released:
+                self.foreign += 1
+                return
+            self._released = False
             if self.tracker.accept(message.header.stream, message.header.seq):
                 self.arrival_time = time.perf_counter()
                 if len(self._unread) == self._unread.maxlen:
@@ -65,6 +75,11 @@ class Inbox:
                 self._latest = message
                 self._arrivals += 1
                 self._condition.notify_all()
+
+    def release(self) -> None:
+        """With ``single_sender``: let the next message's stream, whichever it is, take over."""
+        with self._condition:
+            self._released = True
 
     def latest(self) -> tuple[int, Message | None]:
         """(arrivals so far, newest message)."""
@@ -93,7 +108,7 @@ class Inbox:
             return unread
 
     def counts(self) -> dict[str, int]:
-        return {**self.tracker.counts(), "malformed": self.malformed, "overflowed": self.overflowed}
+        return {**self.tracker.counts(), "malformed": self.malformed, "overflowed": self.overflowed, "foreign": self.foreign}
 
 
 class Presence:
@@ -148,13 +163,15 @@ class LinkEndpoint:
         self._declared.append(publisher)
         return publisher
 
-    def inbox(self, key: str, kinds: frozenset[Kind], backlog: int = 1) -> Inbox:
-        inbox = Inbox(kinds, backlog)
+    def inbox(self, key: str, kinds: frozenset[Kind], backlog: int = 1, *, single_sender: bool = False) -> Inbox:
+        inbox = Inbox(kinds, backlog, single_sender=single_sender)
         self._declared.append(self.session.declare_subscriber(key, inbox.on_sample))
         return inbox
 
     def declare_presence(self, key: str) -> None:
-        """Declare this side's liveliness token (it vanishes when the session closes or the process dies)."""
+        """Declare this side's liveliness token (it vanishes when the session closes or the process
+        dies). Declare it last: declarations travel in order, so whoever sees the token can already
+        reach this side's subscribers and queryables."""
         self._declared.append(self.session.liveliness().declare_token(key))
 
     def presence(self, key: str) -> Presence:
