@@ -73,10 +73,7 @@ class ArmTaskSpace:
         takes its safe action (``TorqueMap.hold``) instead of running a law on garbage.
         """
         model, data, fid = self._pinocchio, self._data, self._frame
-        if position.shape != self._shape or velocity.shape != self._shape:
-            raise ShapeError(f"q and q̇ must have shape {self._shape}, got {position.shape}, {velocity.shape}")
-        if not math.isfinite(position.dot(position) + velocity.dot(velocity)):
-            self.invalid_updates += 1
+        if not self._usable(position, velocity):
             return False
         # One Pinocchio pass fills M (upper triangle), nle = c + g, the joint Jacobians, the bias
         # accelerations data.a (q̈ = 0, so the frame acceleration is J̇ q̇) and the centre of mass
@@ -111,14 +108,20 @@ class ArmTaskSpace:
         """Only the tool pose and twist at (q, q̇), for laws that need no dynamics (admittance);
         the dynamics attributes keep their previous values. False if q or q̇ is not finite."""
         model, data, fid = self._pinocchio, self._data, self._frame
+        if not self._usable(position, velocity):
+            return False
+        pin.forwardKinematics(model, data, position, velocity)
+        self.T_world_tool = pin.updateFramePlacement(model, data, fid).copy()
+        self.twist_tool = pin.getFrameVelocity(model, data, fid, pin.LOCAL).vector
+        return True
+
+    def _usable(self, position: np.ndarray, velocity: np.ndarray) -> bool:
+        """Shapes right (else ShapeError) and every entry finite (else counted, False)."""
         if position.shape != self._shape or velocity.shape != self._shape:
             raise ShapeError(f"q and q̇ must have shape {self._shape}, got {position.shape}, {velocity.shape}")
         if not math.isfinite(position.dot(position) + velocity.dot(velocity)):
             self.invalid_updates += 1
             return False
-        pin.forwardKinematics(model, data, position, velocity)
-        self.T_world_tool = pin.updateFramePlacement(model, data, fid).copy()
-        self.twist_tool = pin.getFrameVelocity(model, data, fid, pin.LOCAL).vector
         return True
 
     def _regularized_inverse(self, inertia_inv: np.ndarray) -> np.ndarray:
