@@ -153,6 +153,12 @@ class ArmSim:
         """Ground truth: total contact force on the tool tip, world frame [N]."""
         return contact_force_on_geom(self.model, self.data, self._tip_geom)
 
+    def tool_tip_twist(self) -> np.ndarray:
+        """Ground-truth body twist (v, ω) of the tool tip, tip frame, from MuJoCo (which gives (ω, v))."""
+        rotation_first = np.zeros(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._site_tip, rotation_first, 1)
+        return np.concatenate((rotation_first[3:], rotation_first[:3]))
+
     def tool_tip_pose(self) -> pin.SE3:
         """Ground-truth pose of the tool tip from MuJoCo."""
         return pin.SE3(self.data.site_xmat[self._site_tip].reshape(3, 3).copy(), self.data.site_xpos[self._site_tip].copy())

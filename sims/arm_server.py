@@ -19,7 +19,8 @@ whoever speaks next takes over (a restarted controller is a new stream).
 It runs in real time (the physics of a period is computed as soon as the command is in, and the
 next state leaves when the period is over), so a late or missing controller costs what it would
 cost a real arm. Status (JSON) answers queries on ``<ns>/<robot>/status`` and is published there at
-10 Hz; ``--ros2-domain`` mirrors joint states and the F/T wrench as ROS 2 CDR for ROS tools.
+10 Hz; ``--ros2-domain`` mirrors joint states, the F/T wrench and the tool's pose and twist as
+ROS 2 CDR for ROS tools (:mod:`links.zenoh.ros2`).
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ import numpy as np
 
 from links.zenoh import wire
 from links.zenoh.endpoint import LinkEndpoint
-from links.zenoh.ros2 import Ros2Mirror, joint_state_cdr, wrench_stamped_cdr
+from links.zenoh.ros2 import Ros2Mirror, joint_state_cdr, pose_stamped_cdr, twist_stamped_cdr, wrench_stamped_cdr
 from links.zenoh.wire import PlantMode, ServoCommandMessage, TorqueCommandMessage
 from platforms.arm.model import HOME
 from sims.arm import ArmSim
@@ -61,7 +62,8 @@ class ArmServer:
         sim: the MuJoCo arm (any scene; its ``hand`` acts as in-process).
         endpoint: the plant's side of the link.
         settings: rate and deadlines.
-        ros2_domain: mirror joint states and the F/T wrench as ROS 2 CDR on this domain (None: off).
+        ros2_domain: mirror joint states, F/T wrench, tool pose and twist as ROS 2 CDR on this
+            domain (None: off).
     """
 
     def __init__(self, sim: ArmSim, endpoint: LinkEndpoint, settings: ServerSettings = ServerSettings(), *, ros2_domain: int | None = None) -> None:
@@ -75,7 +77,7 @@ class ArmServer:
         self._status_publisher = endpoint.session.declare_publisher(keys.status)
         self.commands = endpoint.inbox(keys.command, _COMMAND_KINDS, single_sender=True)
         self.controller = endpoint.presence(keys.alive_controller)
-        self.mirror = None if ros2_domain is None else Ros2Mirror(endpoint.session, keys, domain=ros2_domain, topics=("joint_states", "tool_wrench"))
+        self.mirror = None if ros2_domain is None else Ros2Mirror(endpoint.session, keys, domain=ros2_domain)
         self.mode = PlantMode.WAITING
         self.tick = 0
         self.hold_position = sim.data.qpos[: sim.nv_arm].copy()
@@ -125,6 +127,8 @@ class ArmServer:
         if self.mirror is not None:
             self.mirror.publish("joint_states", joint_state_cdr(sim.time, JOINT_NAMES, measured.position, measured.velocity, self.applied_torque))
             self.mirror.publish("tool_wrench", wrench_stamped_cdr(sim.time, "tool_tip", measured.wrench_ext_tool))
+            self.mirror.publish("tool_pose", pose_stamped_cdr(sim.time, "world", sim.tool_tip_pose()))
+            self.mirror.publish("tool_twist", twist_stamped_cdr(sim.time, "tool_tip", sim.tool_tip_twist()))
 
     def _command_for_this_tick(self, published_at: float, deadline: float) -> wire.Message | None:
         """The command to apply over this period, or None for hold (see the module docstring)."""

@@ -140,3 +140,19 @@ def test_nan_joint_state_holds_the_last_torque(arm) -> None:
     held = torque_map.hold()
     np.testing.assert_array_equal(held.torque, first.torque)
     assert held.fault.value == "invalid-measurement"
+
+
+def test_simulated_tool_twist_is_pinocchio_body_twist(arm, rng) -> None:
+    """MuJoCo's object velocity is (ω, v); ArmSim.tool_tip_twist returns (v, ω) in the tip frame,
+    as Pinocchio's LOCAL frame velocity (what the ROS 2 mirror publishes as TwistStamped)."""
+    from sims.arm import ArmSim, build_arm_model
+
+    sim = ArmSim(build_arm_model(None), HOME)
+    data = arm.pinocchio.createData()
+    for _ in range(5):
+        q, dq = HOME + rng.uniform(-0.5, 0.5, 6), rng.normal(size=6)
+        sim.data.qpos[:6], sim.data.qvel[:6] = q, dq
+        mujoco.mj_forward(sim.model, sim.data)
+        pin.forwardKinematics(arm.pinocchio, data, q, dq)
+        expected = pin.getFrameVelocity(arm.pinocchio, data, arm.tool_frame_id, pin.LOCAL).vector
+        np.testing.assert_allclose(sim.tool_tip_twist(), expected, atol=1e-9)

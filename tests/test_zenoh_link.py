@@ -11,6 +11,7 @@ import struct
 import time
 
 import numpy as np
+import pinocchio as pin
 import pytest
 import zenoh
 from cdr_reader import CdrReader
@@ -19,7 +20,7 @@ from interaction.errors import ConfigurationError
 from links.zenoh import wire
 from links.zenoh.endpoint import LinkEndpoint
 from links.zenoh.keys import RobotKeys, ros2_data_key
-from links.zenoh.ros2 import TOPICS, TYPESTORE, Ros2Mirror, joint_state_cdr, wrench_stamped_cdr
+from links.zenoh.ros2 import TOPICS, TYPESTORE, Ros2Mirror, joint_state_cdr, pose_stamped_cdr, twist_stamped_cdr, wrench_stamped_cdr
 from links.zenoh.sequence import SequenceTracker
 from links.zenoh.session import SessionOptions, loopback_pair
 from sims.ports import free_port
@@ -189,16 +190,19 @@ def test_user_password_authentication(tmp_path) -> None:
 def test_cdr_mirror_is_readable_by_an_independent_decoder(pair) -> None:
     plant, controller = pair
     mirror = Ros2Mirror(plant.session, KEYS, domain=3)
-    received: dict[str, list] = {"joint_states": [], "tool_wrench": []}
+    received: dict[str, list] = {"joint_states": [], "tool_wrench": [], "tool_pose": [], "tool_twist": []}
     for name in received:
         key = mirror.key(name)
         controller.session.declare_subscriber(key, lambda sample, name=name: received[name].append((sample.payload.to_bytes(), sample.attachment.to_bytes())))
     time.sleep(0.3)
     q, dq, tau, w = (np.round(RNG.normal(size=6), 6) for _ in range(4))
     names = ["j1", "j2", "j3", "j4", "j5", "j6"]
+    pose = pin.SE3(pin.rpy.rpyToMatrix(0.3, -0.2, 1.1), np.array((0.4, -0.1, 0.6)))
     for _ in range(2):
         mirror.publish("joint_states", joint_state_cdr(12.5, names, q, dq, tau))
         mirror.publish("tool_wrench", wrench_stamped_cdr(12.5, "tool_tip", w))
+        mirror.publish("tool_pose", pose_stamped_cdr(12.5, "world", pose))
+        mirror.publish("tool_twist", twist_stamped_cdr(12.5, "tool_tip", w))
     assert _wait_for(lambda: all(len(v) == 2 for v in received.values()))
 
     assert mirror.key("joint_states") == ros2_data_key(3, "/test/arm/joint_states", TOPICS["joint_states"], TYPESTORE.hash_rihs01(TOPICS["joint_states"]))
@@ -213,7 +217,14 @@ def test_cdr_mirror_is_readable_by_an_independent_decoder(pair) -> None:
 
     reader = CdrReader(received["tool_wrench"][0][0])
     assert reader.header() == (12, 500_000_000, "tool_tip")
-    assert np.allclose([reader.float64() for _ in range(6)], w)
+    assert np.allclose([reader.float64() for _ in range(6)], w)  # force, then torque
+    reader = CdrReader(received["tool_pose"][0][0])
+    assert reader.header() == (12, 500_000_000, "world")
+    position, quaternion_xyzw = [reader.float64() for _ in range(3)], [reader.float64() for _ in range(4)]  # ROS: (x, y, z, w)
+    assert np.allclose(position, pose.translation)
+    assert np.allclose(pin.Quaternion(quaternion_xyzw[3], *quaternion_xyzw[:3]).toRotationMatrix(), pose.rotation)
+    reader = CdrReader(received["tool_twist"][0][0])
+    assert reader.header() == (12, 500_000_000, "tool_tip") and np.allclose([reader.float64() for _ in range(6)], w)  # linear first
     mirror.close()
 
 

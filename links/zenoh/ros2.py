@@ -15,8 +15,9 @@ topic                type                             content
 ``joint_states``     ``sensor_msgs/msg/JointState``   q, q̇, applied τ of the arm's joints
 ``tool_wrench``      ``geometry_msgs/msg/WrenchStamped`` F/T: environment on the tool, about the
                                                        tip, ``frame_id`` = the tool frame
-``tool_pose``        ``geometry_msgs/msg/PoseStamped`` tool pose, ``frame_id`` = ``world``
-``tool_twist``       ``geometry_msgs/msg/TwistStamped`` tool body twist, tool frame
+``tool_pose``        ``geometry_msgs/msg/PoseStamped`` tool pose in the world, ``frame_id`` = ``world``
+``tool_twist``       ``geometry_msgs/msg/TwistStamped`` tool body twist (v, ω), ``frame_id`` = the
+                                                       tool frame (ROS: linear, angular)
 ==================== ================================ =========================================
 """
 
