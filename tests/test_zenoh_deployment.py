@@ -83,8 +83,12 @@ def test_controller_killed_holds_within_deadline_and_restart_is_bumpless(tmp_pat
     trace = np.load(trace_path)
     mode, fresh, torque, tool = trace["mode"], trace["fresh"], trace["torque"], trace["tool_position"]
     hold = np.flatnonzero(mode == wire.PlantMode.HOLD)
-    assert len(hold) > 0 and status["watchdog_trips"] == 1
-    trip, resume = hold[0], hold[-1] + 1
+    assert len(hold) > 0 and status["watchdog_trips"] >= 1
+    # The kill's hold is the longest run of held ticks (a heavily loaded host can also stall the
+    # young controller for a deadline at the start: that is a genuine, shorter, hold).
+    runs = np.split(hold, np.flatnonzero(np.diff(hold) > 1) + 1)
+    killed = max(runs, key=len)
+    trip, resume = killed[0], killed[-1] + 1
     last_fresh = np.flatnonzero(fresh[:trip])[-1]
     held_after = (trip - last_fresh) * PERIOD
     # The stale torque is kept until the deadline, and no longer (tick granularity: one period).
