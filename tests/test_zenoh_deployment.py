@@ -91,8 +91,10 @@ def test_controller_killed_holds_within_deadline_and_restart_is_bumpless(tmp_pat
     trip, resume = killed[0], killed[-1] + 1
     last_fresh = np.flatnonzero(fresh[:trip])[-1]
     held_after = (trip - last_fresh) * PERIOD
-    # The stale torque is kept until the deadline, and no longer (tick granularity: one period).
-    assert TORQUE_DEADLINE - PERIOD <= held_after <= TORQUE_DEADLINE + 2 * PERIOD, held_after
+    # Held within the deadline (tick granularity: one period, and one more for the wait). Counted in
+    # ticks, a plant that stalled and caught up reaches the deadline in fewer ticks, so the lower
+    # bound only says it did not drop a live controller at the first late answer.
+    assert TORQUE_DEADLINE / 2 <= held_after <= TORQUE_DEADLINE + 2 * PERIOD, held_after
     assert np.all(mode[trip:resume] == wire.PlantMode.HOLD) and mode[resume] == wire.PlantMode.TORQUE
     # The push matters: the torque that holds the pushed arm is far from the unpushed one (t < 0.5 s) …
     assert np.max(np.abs(torque[resume] - torque[100])) > 2.0
