@@ -36,7 +36,6 @@ from links.zenoh import wire
 from links.zenoh.endpoint import LinkEndpoint
 from links.zenoh.ros2 import Ros2Mirror, joint_state_cdr, pose_stamped_cdr, twist_stamped_cdr, wrench_stamped_cdr
 from links.zenoh.wire import PlantMode, ServoCommandMessage, TorqueCommandMessage
-from platforms.arm.model import HOME
 from sims.arm import ArmSim
 
 JOINT_NAMES = ["shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"]
@@ -75,7 +74,7 @@ class ArmServer:
         self._state_publisher = endpoint.publisher(keys.state)
         self._wrench_publisher = endpoint.publisher(keys.wrench)
         self._status_publisher = endpoint.session.declare_publisher(keys.status)
-        self.commands = endpoint.inbox(keys.command, _COMMAND_KINDS, single_sender=True)
+        self.commands = endpoint.inbox(keys.command, _COMMAND_KINDS, single_sender=True, joints=sim.nv_arm)
         self.controller = endpoint.presence(keys.alive_controller)
         self.mirror = None if ros2_domain is None else Ros2Mirror(endpoint.session, keys, domain=ros2_domain)
         self.mode = PlantMode.WAITING
@@ -107,7 +106,6 @@ class ArmServer:
             "period": self.period,
             "torque_deadline": self.settings.torque_deadline,
             "servo_deadline": self.settings.servo_deadline,
-            "home": HOME.tolist(),
             "controller_present": self.controller.alive,
             "commands": self.commands.counts(),
             "fresh_commands": self.fresh_commands,
@@ -151,10 +149,10 @@ class ArmServer:
 
     def _apply(self, command: wire.Message | None) -> None:
         sim, n = self.sim, self.sim.nv_arm
-        if isinstance(command, TorqueCommandMessage) and len(command.torque) == n:
+        if isinstance(command, TorqueCommandMessage):
             self.mode = PlantMode.TORQUE
             sim.step_torque(command.torque, self.period)
-        elif isinstance(command, ServoCommandMessage) and len(command.position) == n:
+        elif isinstance(command, ServoCommandMessage):
             self.mode = PlantMode.SERVO
             sim.step_servo(command.position, command.velocity, self.period, command.accel)
         else:

@@ -134,7 +134,7 @@ def test_key_chunks_are_checked() -> None:
 
 def test_state_flows_and_malformed_samples_are_counted(pair) -> None:
     plant, controller = pair
-    inbox = controller.inbox(KEYS.state, frozenset((wire.Kind.JOINT_STATE,)), backlog=8)
+    inbox = controller.inbox(KEYS.state, frozenset((wire.Kind.JOINT_STATE,)), backlog=8, joints=6)
     publisher = plant.publisher(KEYS.state)
     time.sleep(0.3)  # declarations propagate
     q = RNG.normal(size=6)
@@ -142,7 +142,8 @@ def test_state_flows_and_malformed_samples_are_counted(pair) -> None:
         publisher.put(wire.encode_joint_state(plant.stream, seq, 0.002 * seq, wire.PlantMode.TORQUE, q, q, q, np.zeros(6)))
     publisher.put(b"garbage")
     publisher.put(wire.encode_torque_command(plant.stream, 0, 0.0, 0, q))  # a command on the state key
-    assert _wait_for(lambda: inbox.counts()["malformed"] == 2)
+    publisher.put(wire.encode_joint_state(plant.stream, 3, 0.006, wire.PlantMode.TORQUE, q[:5], q[:5], q[:5], np.zeros(6)))  # 5 joints
+    assert _wait_for(lambda: inbox.counts()["malformed"] == 3)
     messages = inbox.take()
     assert [m.header.seq for m in messages] == [0, 1, 2] and np.array_equal(messages[-1].position, q)
     assert inbox.counts()["lost"] == 0

@@ -41,14 +41,15 @@ class RemoteArmController:
         endpoint: the controller's side of the link.
         make_controller: builds the platform controller from the first state and the period.
         params: what the ``params`` queryable answers (law, gains; JSON-encodable).
+        joints: the arm's joint count; states with another count are dropped as malformed.
     """
 
-    def __init__(self, endpoint: LinkEndpoint, make_controller: ControllerFactory, *, params: dict) -> None:
+    def __init__(self, endpoint: LinkEndpoint, make_controller: ControllerFactory, *, params: dict, joints: int = 6) -> None:
         keys = endpoint.keys
         self.endpoint = endpoint
         self.make_controller = make_controller
         self.params = params
-        self.states = endpoint.inbox(keys.state, frozenset((wire.Kind.JOINT_STATE,)), backlog=256)
+        self.states = endpoint.inbox(keys.state, frozenset((wire.Kind.JOINT_STATE,)), backlog=256, joints=joints)
         self._commands = endpoint.publisher(keys.command)
         self.plant = endpoint.presence(keys.alive_plant)
         endpoint.serve_json(keys.params, lambda: self.params)

@@ -3,7 +3,8 @@
 Subscriber callbacks run on a Zenoh thread: they only decode, check and store (an :class:`Inbox`),
 and wake the waiting control loop; nothing is published from inside a callback (a BLOCK put from
 a callback was seen to stall the session here). Every sample is validated on arrival: one that
-does not decode, or is of a kind the key does not carry, is dropped and counted (``malformed``);
+does not decode, is of a kind the key does not carry, or has the wrong joint count, is dropped and
+counted (``malformed``);
 one older than what was already received is dropped and counted by the :class:`SequenceTracker`.
 """
 
@@ -22,7 +23,7 @@ import zenoh
 from links.zenoh.keys import RobotKeys
 from links.zenoh.sequence import SequenceTracker
 from links.zenoh.session import SessionOptions
-from links.zenoh.wire import Kind, Message, WireError, decode
+from links.zenoh.wire import Kind, Message, WireError, decode, joint_count
 
 
 class Inbox:
@@ -35,10 +36,12 @@ class Inbox:
         single_sender: follow one sender only: once a stream is accepted, messages of any other
             stream are dropped (counted ``foreign``) until :meth:`release` — a plant obeys one
             controller, and a second one (or a stale instance) cannot fight it.
+        joints: the joint count n a joint-space message must have here (others are malformed).
     """
 
-    def __init__(self, kinds: frozenset[Kind], backlog: int = 1, *, single_sender: bool = False) -> None:
+    def __init__(self, kinds: frozenset[Kind], backlog: int = 1, *, single_sender: bool = False, joints: int | None = None) -> None:
         self.kinds = kinds
+        self.joints = joints
         self.single_sender = single_sender
         self.foreign = 0
         self._released = True
@@ -59,7 +62,7 @@ class Inbox:
         except WireError:
             self.malformed += 1
             return
-        if message.header.kind not in self.kinds:
+        if message.header.kind not in self.kinds or (self.joints is not None and joint_count(message) not in (None, self.joints)):
             self.malformed += 1
             return
         with self._condition:
@@ -163,8 +166,8 @@ class LinkEndpoint:
         self._declared.append(publisher)
         return publisher
 
-    def inbox(self, key: str, kinds: frozenset[Kind], backlog: int = 1, *, single_sender: bool = False) -> Inbox:
-        inbox = Inbox(kinds, backlog, single_sender=single_sender)
+    def inbox(self, key: str, kinds: frozenset[Kind], backlog: int = 1, *, single_sender: bool = False, joints: int | None = None) -> Inbox:
+        inbox = Inbox(kinds, backlog, single_sender=single_sender, joints=joints)
         self._declared.append(self.session.declare_subscriber(key, inbox.on_sample))
         return inbox
 

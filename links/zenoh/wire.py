@@ -109,6 +109,15 @@ class ServoCommandMessage(NamedTuple):
 Message = JointStateMessage | WrenchMessage | TorqueCommandMessage | ServoCommandMessage
 
 
+def joint_count(message: Message) -> int | None:
+    """n of a joint-space message (None for the wrench, which is always 6-D)."""
+    if isinstance(message, TorqueCommandMessage):
+        return len(message.torque)
+    if isinstance(message, (JointStateMessage, ServoCommandMessage)):
+        return len(message.position)
+    return None
+
+
 def _header(kind: Kind, stream: int, seq: int, time: float) -> bytes:
     return HEADER.pack(MAGIC, VERSION, kind, stream, seq & 0xFFFFFFFF, time)
 
