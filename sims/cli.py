@@ -201,11 +201,12 @@ def arm_server_command(rate, torque_deadline, servo_deadline, hand, wait_for_con
     """Serve the MuJoCo arm (torque and servo interfaces, deadline watchdog) over Zenoh (see sims.arm_server)."""
     import math
 
-    from platforms.arm.model import HOME
-    from sims.arm import ArmSim, build_arm_model
-    from sims.arm_server import ArmServer, ServerSettings
     import numpy as np
 
+    from platforms.arm.model import HOME
+    from sims.arm import ArmSim, build_arm_model
+    from sims.arm_server import ArmDeadlines, ArmPlant
+    from sims.plant_server import PlantServer
     from sims.scenarios.arm import hand_guide, hand_push
 
     endpoint = _link("listen", **link)
@@ -214,7 +215,7 @@ def arm_server_command(rate, torque_deadline, servo_deadline, hand, wait_for_con
         sim.hand = hand_guide(sim.tool_tip_pose().translation)
     elif hand == "push":
         sim.hand = hand_push(np.array((0.0, 15.0, 0.0)))
-    server = ArmServer(sim, endpoint, ServerSettings(rate_hz=rate, torque_deadline=torque_deadline, servo_deadline=servo_deadline), ros2_domain=ros2_domain)
+    server = PlantServer(ArmPlant(sim, ArmDeadlines(torque_deadline, servo_deadline)), endpoint, rate_hz=rate, ros2_domain=ros2_domain)
     click.echo(f"arm-server: {endpoint.keys.namespace}/{endpoint.keys.robot}/* at {rate:g} Hz, listening on {endpoint.options.listen or 'the config file'}", err=True)
     try:
         status = server.run(duration=duration or math.inf, max_wall_time=max_wall_time or math.inf, wait_for_controller=wait_for_controller)
