@@ -147,7 +147,7 @@ def sitl_files_command(out: str) -> None:
         click.echo(str(path))
 
 
-def _zenoh_options(default_endpoint_role: str):
+def _zenoh_options(default_endpoint_role: str, default_robot: str = "arm"):
     """The options every Zenoh command shares; ``default_endpoint_role`` is listen or connect."""
 
     def decorate(command):
@@ -161,7 +161,7 @@ def _zenoh_options(default_endpoint_role: str):
                 click.option("--password", default=None, help="Zenoh user/password authentication: password."),
                 click.option("--low-latency", is_flag=True, help="Zenoh's low-latency transport, QoS off (both sides must agree)."),
                 click.option("--namespace", default="interaction", show_default=True, help="First chunk of every key expression."),
-                click.option("--robot", default="arm", show_default=True, help="Robot name in the key expressions."),
+                click.option("--robot", default=default_robot, show_default=True, help="Robot name in the key expressions."),
             ]
         ):
             command = option(command)
@@ -178,7 +178,9 @@ def _link(default_endpoint_role: str, config_file, mode, listen, connect, user, 
 
     if not (config_file or listen or connect):
         default = ("tcp/127.0.0.1:7450",)
-        listen, connect = (default, ()) if default_endpoint_role == "listen" else ((), default)
+        # The connecting side also listens on an ephemeral loopback port, so other local peers that
+        # learn of it by gossip (a monitor querying its params) can reach it: peers do not route.
+        listen, connect = (default, ()) if default_endpoint_role == "listen" else (("tcp/127.0.0.1:0",), default)
     options = SessionOptions(mode=mode, listen=tuple(listen), connect=tuple(connect), config_file=config_file, user=user, password=password, low_latency=low_latency)
     try:
         return LinkEndpoint(options, RobotKeys(namespace, robot))
@@ -195,18 +197,15 @@ def _link(default_endpoint_role: str, config_file, mode, listen, connect, user, 
 @click.option("--wait-for-controller", type=click.FloatRange(min=0.0), default=0.0, help="Start the clock only when the first command arrives (up to this many seconds).")
 @click.option("--duration", type=click.FloatRange(min=0.0, min_open=True), default=None, help="Stop after this many simulated seconds.")
 @_MAX_WALL_TIME
-@click.option("--ros2-domain", type=click.IntRange(0, 232), default=None, help="Mirror joint states and the F/T wrench as ROS 2 CDR on rmw_zenoh's keys for this domain.")
+@click.option("--ros2-domain", type=click.IntRange(0, 232), default=None, help="Mirror joint states, the F/T wrench and the tool pose and twist as ROS 2 CDR on rmw_zenoh's keys for this domain.")
 @click.option("--trace", type=click.Path(dir_okay=False), default=None, help="Write time, tool position, hand force, torque and mode per tick to this .npz.")
 def arm_server_command(rate, torque_deadline, servo_deadline, hand, wait_for_controller, duration, max_wall_time, ros2_domain, trace, **link) -> None:
     """Serve the MuJoCo arm (torque and servo interfaces, deadline watchdog) over Zenoh (see sims.arm_server)."""
-    import math
-
     import numpy as np
 
     from platforms.arm.model import HOME
     from sims.arm import ArmSim, build_arm_model
     from sims.arm_server import ArmDeadlines, ArmPlant
-    from sims.plant_server import PlantServer
     from sims.scenarios.arm import hand_guide, hand_push
 
     endpoint = _link("listen", **link)
@@ -215,8 +214,16 @@ def arm_server_command(rate, torque_deadline, servo_deadline, hand, wait_for_con
         sim.hand = hand_guide(sim.tool_tip_pose().translation)
     elif hand == "push":
         sim.hand = hand_push(np.array((0.0, 15.0, 0.0)))
-    server = PlantServer(ArmPlant(sim, ArmDeadlines(torque_deadline, servo_deadline)), endpoint, rate_hz=rate, ros2_domain=ros2_domain)
-    click.echo(f"arm-server: {endpoint.keys.namespace}/{endpoint.keys.robot}/* at {rate:g} Hz, listening on {endpoint.options.listen or 'the config file'}", err=True)
+    _serve_plant(ArmPlant(sim, ArmDeadlines(torque_deadline, servo_deadline)), endpoint, rate, ros2_domain, duration, max_wall_time, wait_for_controller, trace)
+
+
+def _serve_plant(plant, endpoint, rate, ros2_domain, duration, max_wall_time, wait_for_controller, trace) -> None:
+    import math
+
+    from sims.plant_server import PlantServer
+
+    server = PlantServer(plant, endpoint, rate_hz=rate, ros2_domain=ros2_domain)
+    click.echo(f"{plant.platform}: {endpoint.keys.namespace}/{endpoint.keys.robot}/* at {rate:g} Hz, listening on {endpoint.options.listen or 'the config file'}", err=True)
     try:
         status = server.run(duration=duration or math.inf, max_wall_time=max_wall_time or math.inf, wait_for_controller=wait_for_controller)
         click.echo(json.dumps(status))
@@ -230,24 +237,43 @@ def arm_server_command(rate, torque_deadline, servo_deadline, hand, wait_for_con
         server.close()
 
 
+@main.command("hex-server")
+@_zenoh_options("listen", default_robot="hex")
+@click.option("--wrench-deadline", type=click.FloatRange(min=0.0, min_open=True), default=0.020, show_default=True, help="Hold after this long without a valid body-wrench command [s].")
+@click.option("--setpoint-deadline", type=click.FloatRange(min=0.0, min_open=True), default=0.100, show_default=True, help="Hold after this long without a valid setpoint command [s].")
+@click.option("--wait-for-controller", type=click.FloatRange(min=0.0), default=0.0, help="Start the clock only when the first command arrives (up to this many seconds).")
+@click.option("--duration", type=click.FloatRange(min=0.0, min_open=True), default=None, help="Stop after this many simulated seconds.")
+@_MAX_WALL_TIME
+@click.option("--ros2-domain", type=click.IntRange(0, 232), default=None, help="Mirror the probe's wrench, pose and twist as ROS 2 CDR on rmw_zenoh's keys for this domain.")
+@click.option("--trace", type=click.Path(dir_okay=False), default=None, help="Write time, body pose, probe force and mode per tick to this .npz.")
+def hex_server_command(wrench_deadline, setpoint_deadline, wait_for_controller, duration, max_wall_time, ros2_domain, trace, **link) -> None:
+    """Serve the MuJoCo hexarotor in hover (body-wrench and setpoint commands, deadline watchdog) over Zenoh at 500 Hz (see sims.hex_server)."""
+    from sims.hex_server import HexDeadlines, HexPlant
+    from sims.scenarios.hexarotor import PERIOD, new_sim
+
+    endpoint = _link("listen", **link)
+    _serve_plant(HexPlant(new_sim(), HexDeadlines(wrench_deadline, setpoint_deadline)), endpoint, 1.0 / PERIOD, ros2_domain, duration, max_wall_time, wait_for_controller, trace)
+
+
 @main.command("controller")
 @_zenoh_options("connect")
-@click.option("--law", type=click.Choice(["admittance", "impedance"]), required=True, help="admittance: servo interface (hand guiding); impedance: torque interface (hold pose).")
+@click.option("--law", type=click.Choice(["admittance", "impedance"]), required=True, help="admittance: the arm's servo interface (hand guiding); impedance: the arm's torque interface or the hexarotor's body wrench (hold pose).")
 @click.option("--plant-timeout", type=click.FloatRange(min=0.0, min_open=True), default=10.0, show_default=True, help="Give up if no plant is present within this many seconds.")
 @_MAX_WALL_TIME
 def controller_command(law: str, plant_timeout: float, max_wall_time: float | None, **link) -> None:
-    """Run an interaction controller for a remote arm over Zenoh (see links.zenoh.controller)."""
+    """Run an interaction controller for a remote arm or hexarotor over Zenoh (see links.zenoh.controller)."""
     import math
 
-    from links.zenoh.controller import RemoteArmController
-    from sims import arm_laws
+    from interaction.errors import ConfigurationError
+    from links.zenoh.controller import RemoteController
+    from sims import remote_laws
 
     endpoint = _link("connect", **link)
-    node = RemoteArmController(endpoint, arm_laws.LAWS[law], params=arm_laws.params(law))
+    node = RemoteController(endpoint, remote_laws.LAWS[law], params={"law": law})
     click.echo(f"controller: {law} for {endpoint.keys.namespace}/{endpoint.keys.robot}", err=True)
     try:
         click.echo(json.dumps(node.run(max_wall_time=max_wall_time or math.inf, plant_timeout=plant_timeout)))
-    except ConnectionError as error:
+    except (ConnectionError, ConfigurationError) as error:
         raise click.ClickException(str(error)) from None
     except KeyboardInterrupt:
         pass

@@ -111,7 +111,8 @@ class PlantServer:
         self.overruns = 0
         self.round_trips: list[float] = []
         """Seconds from a state leaving to its answer arriving, one per answered tick."""
-        self.trace: dict[str, list] = {"time": [], "mode": [], "fresh": []}
+        self.trace: dict[str, list] = {"time": [], "wall_time": [], "mode": [], "fresh": []}
+        self._wall_start = time.perf_counter()
         self._consumed = 0  # command arrivals already looked at
         self._fresh = False
         endpoint.serve_json(keys.status, self.status)  # once status() has everything it reads
@@ -183,7 +184,7 @@ class PlantServer:
         """
         if wait_for_controller > 0 and not self.controller.wait_alive(wait_for_controller):
             raise TimeoutError(f"no controller on {self.endpoint.keys.alive_controller} within {wait_for_controller} s")
-        wall_start = time.perf_counter()
+        wall_start = self._wall_start = time.perf_counter()
         origin = wall_start  # the schedule: tick k's state leaves at origin + k h
         next_status = wall_start
         while self.plant.time < duration - 1e-9 and time.perf_counter() - wall_start < max_wall_time:
@@ -210,13 +211,14 @@ class PlantServer:
 
     def _record(self) -> None:
         self.trace["time"].append(self.plant.time)
+        self.trace["wall_time"].append(time.perf_counter() - self._wall_start)
         self.trace["mode"].append(int(self.mode))
         self.trace["fresh"].append(self._fresh)
         self.plant.record(self.trace)
 
     def save_trace(self, path: str) -> None:
-        """Write the run's trace as .npz: per tick the plant time at its end, the mode, whether the
-        command was fresh, and the plant's own entries."""
+        """Write the run's trace as .npz: per tick the plant time at its end, the wall time since
+        the start [s], the mode, whether the command was fresh, and the plant's own entries."""
         np.savez(path, **{name: np.array(values) for name, values in self.trace.items()})
 
     def close(self) -> None:

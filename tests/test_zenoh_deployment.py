@@ -90,11 +90,10 @@ def test_controller_killed_holds_within_deadline_and_restart_is_bumpless(tmp_pat
     killed = max(runs, key=len)
     trip, resume = killed[0], killed[-1] + 1
     last_fresh = np.flatnonzero(fresh[:trip])[-1]
-    held_after = (trip - last_fresh) * PERIOD
-    # Held within the deadline (tick granularity: one period, and one more for the wait). Counted in
-    # ticks, a plant that stalled and caught up reaches the deadline in fewer ticks, so the lower
-    # bound only says it did not drop a live controller at the first late answer.
-    assert TORQUE_DEADLINE / 2 <= held_after <= TORQUE_DEADLINE + 2 * PERIOD, held_after
+    wall = trace["wall_time"]
+    held_after = wall[trip] - wall[last_fresh]  # wall time: the watchdog's clock
+    # Held within the deadline, not before it (one period for the tick the command arrived in).
+    assert TORQUE_DEADLINE - PERIOD <= held_after <= TORQUE_DEADLINE + 4 * PERIOD, held_after  # + the tick that notices, and a shared host's wake-up jitter
     assert np.all(mode[trip:resume] == wire.PlantMode.HOLD) and mode[resume] == wire.PlantMode.TORQUE
     # The push matters: the torque that holds the pushed arm is far from the unpushed one (t < 0.5 s) …
     assert np.max(np.abs(torque[resume] - torque[100])) > 2.0

@@ -64,6 +64,22 @@ def test_every_kind_round_trips_bit_for_bit() -> None:
     assert np.array_equal(wire.decode(wire.encode_wrench(1, 2, 3.0, w)).wrench_ext_tool, w)
 
 
+def test_vehicle_kinds_round_trip_and_refuse_a_non_unit_quaternion() -> None:
+    p, v, a, w = (RNG.normal(size=n) for n in (3, 3, 3, 6))
+    quaternion = RNG.normal(size=4)
+    quaternion /= np.linalg.norm(quaternion)
+    state = wire.decode(wire.encode_body_state(1, 2, 0.5, wire.PlantMode.WRENCH, p, quaternion, w, -w))
+    assert state.mode is wire.PlantMode.WRENCH and np.array_equal(state.position_world, p) and np.array_equal(state.quaternion_wxyz, quaternion)
+    assert np.array_equal(state.twist_body, w) and np.array_equal(state.wrench_ext_tool, -w)
+    command = wire.decode(wire.encode_body_wrench_command(1, 3, 0.5, 2, w))
+    assert command.answers == 2 and np.array_equal(command.wrench_body, w)
+    setpoint = wire.decode(wire.encode_setpoint_command(1, 4, 0.5, 2, p, v, a, quaternion))
+    assert [np.array_equal(x, y) for x, y in zip((setpoint.position_world, setpoint.velocity_world, setpoint.accel_world, setpoint.quaternion_wxyz), (p, v, a, quaternion))] == [True] * 4
+    for payload in (wire.encode_setpoint_command(1, 5, 0.5, 2, p, v, a, 2 * quaternion), wire.encode_body_state(1, 6, 0.5, wire.PlantMode.HOLD, p, np.zeros(4), w, w)):
+        with pytest.raises(wire.WireError, match="quaternion"):
+            wire.decode(payload)
+
+
 def test_the_layout_is_what_the_docstring_says() -> None:
     """Offsets checked with struct, independently of the codec: header 20 bytes, then n and mode."""
     q = np.arange(6.0)

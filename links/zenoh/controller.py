@@ -1,4 +1,4 @@
-"""The controller side of a networked arm: ``interact controller`` runs this on any machine.
+"""The controller side of a networked plant (the arm or the hexarotor): ``interact controller``.
 
 Each joint state that arrives is answered by one command (torque or servo references, by the
 controller's interface) that names the state's seq. When several states queued up while the
@@ -21,27 +21,48 @@ import time
 from typing import Protocol
 
 import numpy as np
+import pinocchio as pin
 
 from links.zenoh import wire
 from links.zenoh.endpoint import LinkEndpoint
 from platforms.arm.controllers import ArmAdmittanceController, ArmTorqueController
 from platforms.arm.model import ArmState
+from platforms.hexarotor.controllers import BodyState, HexWrenchController
 
-ArmController = ArmTorqueController | ArmAdmittanceController
+PlatformController = ArmTorqueController | ArmAdmittanceController | HexWrenchController
+MeasuredState = ArmState | BodyState
 
 
 class ControllerFactory(Protocol):
-    def __call__(self, first_state: ArmState, period: float) -> ArmController: ...
+    def __call__(self, first_state: MeasuredState, period: float) -> PlatformController: ...
 
 
-class RemoteArmController:
+def measured_state(message: wire.JointStateMessage | wire.BodyStateMessage) -> MeasuredState:
+    """The platform's measured state from a state message (quaternion (w, x, y, z) → rotation)."""
+    if isinstance(message, wire.JointStateMessage):
+        return ArmState(message.position, message.velocity, message.wrench_ext_tool, applied_torque=message.effort)
+    w, x, y, z = message.quaternion_wxyz
+    return BodyState(pin.SE3(pin.Quaternion(w, x, y, z).toRotationMatrix(), message.position_world.copy()), message.twist_body, message.wrench_ext_tool)
+
+
+def command_payload(interface: str, command, stream: int, seq: int, stamp: float, answers: int) -> bytes:
+    """The wire form of a platform controller's command, by the controller's interface."""
+    if interface == "torque":
+        return wire.encode_torque_command(stream, seq, stamp, answers, command.torque)
+    if interface == "servo":
+        return wire.encode_servo_command(stream, seq, stamp, answers, command.position, command.velocity, command.accel)
+    return wire.encode_body_wrench_command(stream, seq, stamp, answers, command.wrench)
+
+
+class RemoteController:
     """Answers the plant's states with commands (see the module docstring).
 
     Args:
         endpoint: the controller's side of the link.
         make_controller: builds the platform controller from the first state and the period.
-        params: what the ``params`` queryable answers (law, gains; JSON-encodable).
-        joints: the arm's joint count; states with another count are dropped as malformed.
+        params: what the ``params`` queryable answers (JSON) until the controller is built; then
+            the controller's own ``params`` if it has them (law, gains, frame).
+        joints: the arm's joint count; joint states with another count are dropped as malformed.
     """
 
     def __init__(self, endpoint: LinkEndpoint, make_controller: ControllerFactory, *, params: dict, joints: int = 6) -> None:
@@ -49,36 +70,31 @@ class RemoteArmController:
         self.endpoint = endpoint
         self.make_controller = make_controller
         self.params = params
-        self.states = endpoint.inbox(keys.state, frozenset((wire.Kind.JOINT_STATE,)), backlog=256, joints=joints)
+        self.states = endpoint.inbox(keys.state, frozenset((wire.Kind.JOINT_STATE, wire.Kind.BODY_STATE)), backlog=256, joints=joints)
         self._commands = endpoint.publisher(keys.command)
         self.plant = endpoint.presence(keys.alive_plant)
-        endpoint.serve_json(keys.params, lambda: self.params)
+        endpoint.serve_json(keys.params, lambda: getattr(self.controller, "params", self.params))
         endpoint.declare_presence(keys.alive_controller)
-        self.controller: ArmController | None = None
+        self.controller: PlatformController | None = None
         self.answered = 0
         self.superseded = 0
         self.compute_seconds: list[float] = []
         self._seq = 0
 
-    def _step(self, message: wire.JointStateMessage, period: float):
-        state = ArmState(message.position, message.velocity, message.wrench_ext_tool, applied_torque=message.effort)
+    def _step(self, message: wire.JointStateMessage | wire.BodyStateMessage, period: float):
+        state = measured_state(message)
         if self.controller is None:
             self.controller = self.make_controller(state, period)
         return self.controller.step(state)
 
-    def _answer(self, messages: list[wire.JointStateMessage], period: float) -> None:
+    def _answer(self, messages: list[wire.JointStateMessage | wire.BodyStateMessage], period: float) -> None:
         started = time.perf_counter()
         for message in messages[:-1]:
             self._step(message, period)
         self.superseded += len(messages) - 1
         message = messages[-1]
         command = self._step(message, period)
-        stream, seq, stamp, answers = self.endpoint.stream, self._seq, message.header.time, message.header.seq
-        if self.controller.interface == "torque":
-            payload = wire.encode_torque_command(stream, seq, stamp, answers, command.torque)
-        else:
-            payload = wire.encode_servo_command(stream, seq, stamp, answers, command.position, command.velocity, command.accel)
-        self._commands.put(payload)
+        self._commands.put(command_payload(self.controller.interface, command, self.endpoint.stream, self._seq, message.header.time, message.header.seq))
         self._seq += 1
         self.answered += 1
         self.compute_seconds.append(time.perf_counter() - started)

@@ -32,14 +32,14 @@ class Inbox:
     Args:
         kinds: the message kinds this key carries (others are malformed here).
         backlog: how many unread messages are kept for :meth:`take` (older ones are dropped and
-            counted in ``overflowed``).
+            counted in ``overflowed``); 0 keeps only the newest (:meth:`latest`, :meth:`wait`).
         single_sender: follow one sender only: once a stream is accepted, messages of any other
             stream are dropped (counted ``foreign``) until :meth:`release` — a plant obeys one
             controller, and a second one (or a stale instance) cannot fight it.
         joints: the joint count n a joint-space message must have here (others are malformed).
     """
 
-    def __init__(self, kinds: frozenset[Kind], backlog: int = 1, *, single_sender: bool = False, joints: int | None = None) -> None:
+    def __init__(self, kinds: frozenset[Kind], backlog: int = 0, *, single_sender: bool = False, joints: int | None = None) -> None:
         self.kinds = kinds
         self.joints = joints
         self.single_sender = single_sender
@@ -72,9 +72,9 @@ class Inbox:
             self._released = False
             if self.tracker.accept(message.header.stream, message.header.seq):
                 self.arrival_time = time.perf_counter()
-                if len(self._unread) == self._unread.maxlen:
-                    self.overflowed += 1
-                self._unread.append(message)
+                if self._unread.maxlen:
+                    self.overflowed += len(self._unread) == self._unread.maxlen
+                    self._unread.append(message)
                 self._latest = message
                 self._arrivals += 1
                 self._condition.notify_all()
@@ -166,7 +166,7 @@ class LinkEndpoint:
         self._declared.append(publisher)
         return publisher
 
-    def inbox(self, key: str, kinds: frozenset[Kind], backlog: int = 1, *, single_sender: bool = False, joints: int | None = None) -> Inbox:
+    def inbox(self, key: str, kinds: frozenset[Kind], backlog: int = 0, *, single_sender: bool = False, joints: int | None = None) -> Inbox:
         inbox = Inbox(kinds, backlog, single_sender=single_sender, joints=joints)
         self._declared.append(self.session.declare_subscriber(key, inbox.on_sample))
         return inbox

@@ -28,8 +28,19 @@ then the body, all f64 unless noted, n = the number of joints (6 for the arm):
 ``SERVO_COMMAND`` (same key)
     u32 answers, u16 n, u16 reserved (0), q_r[n] [rad], q̇_r[n] [rad/s], q̈_r[n] [rad/s²]: the
     references of the embedded joint servo.
+``BODY_STATE`` (``<ns>/<robot>/state`` of a vehicle, plant → controller)
+    u16 mode, u16 reserved (0), p[3] (body origin, world frame, z up) [m], q[4] (world ← body,
+    (w, x, y, z)), V[6] (body twist (v, ω), body frame FLU) [m/s, rad/s], wrench[6] (the F/T
+    reading at the probe tip, tip frame, (f, τ)) [N, N·m].
+``BODY_WRENCH_COMMAND`` (vehicle command key)
+    u32 answers, u16 reserved (0), u16 reserved (0), W[6]: body wrench (f, τ) about the body
+    origin, body frame FLU [N, N·m], allocated onboard.
+``SETPOINT_COMMAND`` (vehicle command key)
+    u32 answers, u16 reserved (0), u16 reserved (0), p_d[3], v_d[3], a_d[3] (world frame) [m,
+    m/s, m/s²], q_d[4] (world ← body attitude, (w, x, y, z)): for the onboard flight controller.
 
-A payload whose magic, version, kind or length is wrong, or whose numbers are not finite, raises
+A payload whose magic, version, kind or length is wrong, whose numbers are not finite, or whose
+quaternion is not of unit norm (within 1e-6 on ‖q‖²), raises
 :class:`WireError` (the receiver drops it and counts it); nothing here clips or repairs a value.
 """
 
@@ -58,6 +69,9 @@ class Kind(enum.IntEnum):
     WRENCH = 2
     TORQUE_COMMAND = 3
     SERVO_COMMAND = 4
+    BODY_STATE = 5
+    BODY_WRENCH_COMMAND = 6
+    SETPOINT_COMMAND = 7
 
 
 class PlantMode(enum.IntEnum):
@@ -69,6 +83,8 @@ class PlantMode(enum.IntEnum):
     SERVO = 2
     HOLD = 3
     """The command deadline passed: the plant holds the position it had when it tripped."""
+    WRENCH = 4
+    SETPOINT = 5
 
 
 class Header(NamedTuple):
@@ -106,7 +122,33 @@ class ServoCommandMessage(NamedTuple):
     accel: np.ndarray
 
 
-Message = JointStateMessage | WrenchMessage | TorqueCommandMessage | ServoCommandMessage
+class BodyStateMessage(NamedTuple):
+    header: Header
+    mode: PlantMode
+    position_world: np.ndarray
+    quaternion_wxyz: np.ndarray
+    twist_body: np.ndarray
+    wrench_ext_tool: np.ndarray
+
+
+class BodyWrenchCommandMessage(NamedTuple):
+    header: Header
+    answers: int
+    wrench_body: np.ndarray
+
+
+class SetpointCommandMessage(NamedTuple):
+    header: Header
+    answers: int
+    position_world: np.ndarray
+    velocity_world: np.ndarray
+    accel_world: np.ndarray
+    quaternion_wxyz: np.ndarray
+
+
+Message = (
+    JointStateMessage | WrenchMessage | TorqueCommandMessage | ServoCommandMessage | BodyStateMessage | BodyWrenchCommandMessage | SetpointCommandMessage
+)
 
 
 def joint_count(message: Message) -> int | None:
@@ -142,6 +184,18 @@ def encode_servo_command(stream: int, seq: int, time: float, answers: int, posit
     return _header(Kind.SERVO_COMMAND, stream, seq, time) + _COMMAND_HEAD.pack(answers & 0xFFFFFFFF, len(position), 0) + _floats(position, velocity, accel)
 
 
+def encode_body_state(stream: int, seq: int, time: float, mode: PlantMode, position_world: np.ndarray, quaternion_wxyz: np.ndarray, twist_body: np.ndarray, wrench_ext_tool: np.ndarray) -> bytes:
+    return _header(Kind.BODY_STATE, stream, seq, time) + _JOINT_HEAD.pack(0, mode) + _floats(position_world, quaternion_wxyz, twist_body, wrench_ext_tool)
+
+
+def encode_body_wrench_command(stream: int, seq: int, time: float, answers: int, wrench_body: np.ndarray) -> bytes:
+    return _header(Kind.BODY_WRENCH_COMMAND, stream, seq, time) + _COMMAND_HEAD.pack(answers & 0xFFFFFFFF, 0, 0) + _floats(wrench_body)
+
+
+def encode_setpoint_command(stream: int, seq: int, time: float, answers: int, position_world: np.ndarray, velocity_world: np.ndarray, accel_world: np.ndarray, quaternion_wxyz: np.ndarray) -> bytes:
+    return _header(Kind.SETPOINT_COMMAND, stream, seq, time) + _COMMAND_HEAD.pack(answers & 0xFFFFFFFF, 0, 0) + _floats(position_world, velocity_world, accel_world, quaternion_wxyz)
+
+
 def _values(payload: bytes, offset: int, count: int) -> np.ndarray:
     if len(payload) != offset + 8 * count:
         raise WireError(f"expected {offset + 8 * count} bytes, got {len(payload)}")
@@ -149,6 +203,11 @@ def _values(payload: bytes, offset: int, count: int) -> np.ndarray:
     if not math.isfinite(float(values.dot(values))):
         raise WireError("non-finite value")
     return values
+
+
+def _check_unit(quaternion: np.ndarray) -> None:
+    if abs(float(quaternion.dot(quaternion)) - 1.0) > 1e-6:
+        raise WireError(f"quaternion of norm² {float(quaternion.dot(quaternion)):.6g} is not a rotation")
 
 
 def decode(payload: bytes) -> Message:
@@ -167,12 +226,16 @@ def decode(payload: bytes) -> Message:
     offset = HEADER.size
     if header.kind is Kind.WRENCH:
         return WrenchMessage(header, _values(payload, offset, 6))
-    if header.kind is Kind.JOINT_STATE:
+    if header.kind in (Kind.JOINT_STATE, Kind.BODY_STATE):
         if len(payload) < offset + _JOINT_HEAD.size:
-            raise WireError("truncated joint state")
+            raise WireError("truncated state")
         n, mode = _JOINT_HEAD.unpack_from(payload, offset)
         if mode not in PlantMode._value2member_map_:
             raise WireError(f"unknown plant mode {mode}")
+        if header.kind is Kind.BODY_STATE:
+            v = _values(payload, offset + _JOINT_HEAD.size, 19)
+            _check_unit(v[3:7])
+            return BodyStateMessage(header, PlantMode(mode), v[:3], v[3:7], v[7:13], v[13:])
         values = _values(payload, offset + _JOINT_HEAD.size, 3 * n + 6)
         return JointStateMessage(header, PlantMode(mode), values[:n], values[n : 2 * n], values[2 * n : 3 * n], values[3 * n :])
     if len(payload) < offset + _COMMAND_HEAD.size:
@@ -181,5 +244,11 @@ def decode(payload: bytes) -> Message:
     offset += _COMMAND_HEAD.size
     if header.kind is Kind.TORQUE_COMMAND:
         return TorqueCommandMessage(header, answers, _values(payload, offset, n))
+    if header.kind is Kind.BODY_WRENCH_COMMAND:
+        return BodyWrenchCommandMessage(header, answers, _values(payload, offset, 6))
+    if header.kind is Kind.SETPOINT_COMMAND:
+        v = _values(payload, offset, 13)
+        _check_unit(v[9:])
+        return SetpointCommandMessage(header, answers, v[:3], v[3:6], v[6:9], v[9:])
     values = _values(payload, offset, 3 * n)
     return ServoCommandMessage(header, answers, values[:n], values[n : 2 * n], values[2 * n :])

@@ -24,6 +24,7 @@ from interaction import (
 from interaction.trajectory import ContactSeekingForce, GeodesicMove, min_jerk
 from interaction.types import TaskDynamics
 from platforms.hexarotor import Allocation, Allocator, HexarotorModel
+from platforms.hexarotor.controllers import BodyState, HexWrenchController
 from platforms.hexarotor.flight_controller import FlightController, FlightSetpoint
 from platforms.hexarotor.rotor_dynamics import RotorLagCompensation
 from sims.hexarotor import HexSim, VehicleState, build_hexarotor_model, wall
@@ -79,9 +80,14 @@ class FlightLoop:
 
     def interact(self, law_step: Callable[[ToolState, TaskDynamics], WrenchCommand]) -> VehicleState:
         state = self.sim.state()
-        tool = tool_state(state)
-        command = law_step(tool, vehicle().body.task_dynamics(tool.T_world_tool, tool.twist_tool))
-        self._apply(body_wrench(command.wrench), state)
+        measured = BodyState(state.T_world_body, state.twist_body, state.wrench_ext_tool, state.accel_body)
+        self._apply(HexWrenchController(vehicle().body, law_step).step(measured).wrench, state)
+        return state
+
+    def apply_body_wrench(self, wrench_body: np.ndarray) -> VehicleState:
+        """One tick under a given body wrench (f, τ) about the body origin, body frame."""
+        state = self.sim.state()
+        self._apply(wrench_body, state)
         return state
 
     def _apply(self, wrench: np.ndarray, state: VehicleState) -> None:
