@@ -6,8 +6,10 @@ Sessions here are loopback peers on free ports with scouting off, closed at the 
 from __future__ import annotations
 
 import json
+import shutil
 import socket
 import struct
+import subprocess
 import time
 
 import numpy as np
@@ -22,7 +24,7 @@ from links.zenoh.endpoint import LinkEndpoint
 from links.zenoh.keys import RobotKeys, ros2_data_key
 from links.zenoh.ros2 import TOPICS, TYPESTORE, Ros2Mirror, joint_state_cdr, pose_stamped_cdr, twist_stamped_cdr, wrench_stamped_cdr
 from links.zenoh.sequence import SequenceTracker
-from links.zenoh.session import SessionOptions, loopback_pair
+from links.zenoh.session import SessionOptions, TlsFiles, loopback_pair
 from sims.ports import free_port
 
 KEYS = RobotKeys("test", "arm")
@@ -36,6 +38,18 @@ def _wait_for(condition, timeout: float = 3.0) -> bool:
             return True
         time.sleep(0.01)
     return condition()
+
+
+def _connects(options: SessionOptions) -> bool:
+    """Whether a session with these options gets a peer within 1.5 s (closed again either way)."""
+    try:
+        client = LinkEndpoint(options, KEYS)
+    except ConfigurationError:  # Zenoh refused to open it at all
+        return False
+    try:
+        return _wait_for(lambda: bool(list(client.session.info.peers_zid())), 1.5)
+    finally:
+        client.close()
 
 
 @pytest.fixture
@@ -188,15 +202,7 @@ def test_user_password_authentication(tmp_path) -> None:
     try:
         cases = (({"user": "robot", "password": "wrong"}, False), ({"user": "eve", "password": "s3cret"}, False), ({}, False), ({"user": "robot", "password": "s3cret"}, True))
         for credentials_given, connects in cases:
-            try:
-                client = LinkEndpoint(SessionOptions(connect=(endpoint,), **credentials_given), KEYS)
-            except ConfigurationError:
-                assert not connects, "the right password was refused"
-                continue
-            try:
-                assert _wait_for(lambda: bool(list(client.session.info.peers_zid())), 1.5) is connects
-            finally:
-                client.close()
+            assert _connects(SessionOptions(connect=(endpoint,), **credentials_given)) is connects, credentials_given
     finally:
         plant.close()
 
@@ -250,3 +256,40 @@ def test_zenoh_config_values_need_their_quotes() -> None:
     with pytest.raises(zenoh.ZError):
         zenoh.Config().insert_json5("mode", "peer")
     assert json.loads(SessionOptions(mode="client").config().get_json("mode")) == "client"
+
+
+def test_clients_reach_each_other_through_a_router() -> None:
+    """Several hosts: a router (a Python session can be one) and clients that connect to it."""
+    endpoint = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
+    router = LinkEndpoint(SessionOptions(mode="router", listen=(endpoint,)), KEYS)
+    plant = LinkEndpoint(SessionOptions(mode="client", connect=(endpoint,)), KEYS)
+    controller = LinkEndpoint(SessionOptions(mode="client", connect=(endpoint,)), KEYS)
+    try:
+        inbox = controller.inbox(KEYS.wrench, frozenset((wire.Kind.WRENCH,)))
+        publisher = plant.publisher(KEYS.wrench)
+        time.sleep(0.5)
+        publisher.put(wire.encode_wrench(plant.stream, 0, 0.0, np.arange(6.0)))
+        assert _wait_for(lambda: inbox.latest()[0] == 1)
+    finally:
+        for side in (controller, plant, router):
+            side.close()
+
+
+@pytest.mark.skipif(shutil.which("openssl") is None, reason="openssl makes the test certificates")
+def test_tls_with_a_certificate_authority(tmp_path) -> None:
+    """TLS locators with a CA-signed certificate: a client trusting the CA connects, one without it does not."""
+
+    def openssl(*arguments: str) -> None:
+        subprocess.run(["openssl", *arguments], cwd=tmp_path, check=True, capture_output=True, timeout=30)
+
+    openssl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", "ca.key", "-out", "ca.pem", "-days", "1", "-subj", "/CN=test-ca")
+    openssl("req", "-newkey", "rsa:2048", "-nodes", "-keyout", "key.pem", "-out", "plant.csr", "-subj", "/CN=localhost")
+    (tmp_path / "san.cnf").write_text("subjectAltName=DNS:localhost\n")
+    openssl("x509", "-req", "-in", "plant.csr", "-CA", "ca.pem", "-CAkey", "ca.key", "-CAcreateserial", "-out", "cert.pem", "-days", "1", "-extfile", "san.cnf")
+    endpoint = f"tls/localhost:{free_port(socket.SOCK_STREAM)}"
+    plant = LinkEndpoint(SessionOptions(listen=(endpoint,), tls=TlsFiles(listen_certificate=str(tmp_path / "cert.pem"), listen_private_key=str(tmp_path / "key.pem"))), KEYS)
+    try:
+        for tls, connects in ((None, False), (TlsFiles(root_ca_certificate=str(tmp_path / "ca.pem")), True)):
+            assert _connects(SessionOptions(connect=(endpoint,), tls=tls)) is connects, tls
+    finally:
+        plant.close()
