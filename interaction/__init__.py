@@ -12,8 +12,11 @@ from interaction.force import ForceControl
 from interaction.gains import ForceGains, ImpedanceGains, MotionGains
 from interaction.hybrid import HybridMotionForce, constraint_projection
 from interaction.impedance import Formulation, PointImpedance, SpatialImpedance
+from interaction.impedance_learning import ImpedanceLearning, ImpedanceProfile, ImpedanceReference, TrialRecord
 from interaction.limits import TorqueLimits, TwistLimits, WrenchLimits
+from interaction.multi_priority import DisturbanceObserver, MultiPriorityImpedance, ProjectedNullSpaceImpedance
 from interaction.pose_error import EulerError, GeodesicError, PoseErrorKind, SpatialSpring, make_spring
+from interaction.redundancy import DecoupledDynamics, NullSpaceBasis
 from interaction.types import (
     Diagnostics,
     Fault,
@@ -34,7 +37,9 @@ __all__ = [
     "CompliantReference",
     "ComputedTorque",
     "ConfigurationError",
+    "DecoupledDynamics",
     "Diagnostics",
+    "DisturbanceObserver",
     "EulerError",
     "ExactMassSpringDamper",
     "Fault",
@@ -45,18 +50,24 @@ __all__ = [
     "GeodesicError",
     "HybridMotionForce",
     "ImpedanceGains",
+    "ImpedanceLearning",
+    "ImpedanceProfile",
+    "ImpedanceReference",
     "InteractionError",
     "JointDynamics",
     "JointReference",
     "JointState",
     "Limited",
     "MotionGains",
+    "MultiPriorityImpedance",
+    "NullSpaceBasis",
     "PointAdmittance",
     "PointImpedance",
     "PointReference",
     "PointState",
     "PoseErrorKind",
     "PoseReference",
+    "ProjectedNullSpaceImpedance",
     "ShapeError",
     "SpatialAdmittance",
     "SpatialImpedance",
@@ -65,6 +76,7 @@ __all__ = [
     "ToolState",
     "TorqueCommand",
     "TorqueLimits",
+    "TrialRecord",
     "TwistLimits",
     "WrenchCommand",
     "WrenchLimits",

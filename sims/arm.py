@@ -7,6 +7,7 @@ of :mod:`sims.surfaces`, so a test can choose the environment's stiffness.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Callable
 
 import mujoco
@@ -23,6 +24,50 @@ TOOL_SENSOR = ForceTorqueSensor(
     tool_inertia=pin.Inertia(0.2, np.array((0.0, 0.0, 0.03)), np.diag((1e-4, 1e-4, 5e-5))),  # the MJCF's tool body
     T_sensor_tip=pin.SE3(np.eye(3), np.array((0.0, 0.0, 0.06))),
 )
+
+
+@dataclass(frozen=True)
+class BodyPush:
+    """A force on a link of the arm, at a point fixed in that link (a person pushing the elbow).
+
+    Attributes:
+        body: the MJCF body name (e.g. "forearm_link").
+        point_body: the point of application in the body's frame [m].
+        force_world: t -> force, world frame [N].
+    """
+
+    body: str
+    point_body: np.ndarray
+    force_world: Callable[[float], np.ndarray]
+
+
+@dataclass(frozen=True)
+class SpringDamperEnvironment:
+    """The environment of seed 004 eq. (9) along one world axis, acting on the tool tip as a
+    one-sided Kelvin–Voigt contact: with x the tip's depth past the face along ``into`` (and
+    ẋ, ẍ its rates), the tip feels f = max(0, M_e ẍ + C_e ẋ + G_e x) against ``into`` while x > 0.
+
+    The force is applied at the tip as the hand's is, so the F/T sensor measures it; ẍ is the
+    last physics step's (a 0.5 ms lag, small against the arm's own dynamics for a light M_e).
+    MuJoCo's own contact is not used for it: its soft constraints carry load through the contact
+    acceleration rather than the penetration, and a moving plate pressed that way loses contact
+    for single steps, which a per-sample learning law would learn as spikes.
+
+    Attributes:
+        face: a point of the undisturbed face, world frame [m].
+        into: unit vector pointing into the environment, world frame.
+        mass, damping, stiffness: M_e [kg], C_e [N·s/m], G_e [N/m].
+    """
+
+    face: np.ndarray
+    into: np.ndarray
+    mass: float
+    damping: float
+    stiffness: float
+
+    def force(self, depth: float, rate: float, accel: float) -> float:
+        """The environment's push on the tip, against ``into`` [N] (≥ 0)."""
+        return max(0.0, self.mass * accel + self.damping * rate + self.stiffness * depth) if depth > 0 else 0.0
 
 
 def build_arm_model(surface: Surface | None = None, *, timestep: float = 0.0005) -> mujoco.MjModel:
@@ -63,34 +108,64 @@ class ArmSim:
         self._kinematics_data = self._kinematics.pinocchio.createData()
         self.hand: Callable[[float], np.ndarray] | None = None
         """Optional force profile t -> force on the tool tip, world frame [N] (a person's hand)."""
+        self.body_push: BodyPush | None = None
+        """Optional push on a link (a person leaning on the elbow)."""
+        self.environment: SpringDamperEnvironment | None = None
+        """Optional environment of seed 004 eq. (9) at the tool tip."""
+        self.environment_force = 0.0
+        """|f| of the environment on the tip at the last physics step [N] (ground truth)."""
+        self._environment_rate = 0.0
         self.reset(q0)
 
     def reset(self, q0: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
         self.data.qpos[: self.nv_arm] = q0
         mujoco.mj_forward(self.model, self.data)
+        self._environment_rate = 0.0
         self._remember_sensor_state()
 
     @property
     def time(self) -> float:
         return float(self.data.time)
 
-    def _apply_hand(self) -> None:
-        """The hand's force acts at the tool tip: as xfrc_applied (force, torque about the tool CoM),
-        which MuJoCo's F/T sensor sees (qfrc_applied would bypass it)."""
-        if self.hand is None:
-            return
-        force = np.asarray(self.hand(self.time), dtype=float)
-        lever = self.data.site_xpos[self._site_tip] - self.data.xipos[self._tool_body]
-        self.data.xfrc_applied[self._tool_body, :3] = force
-        self.data.xfrc_applied[self._tool_body, 3:] = cross3(lever, force)
+    def _apply_external_forces(self) -> None:
+        """The hand's force acts at the tool tip, the body push's at its point on its link: each as
+        xfrc_applied (force, torque about the body's CoM), which MuJoCo's F/T sensor sees for the
+        hand (qfrc_applied would bypass it) and does not see for a push on a link before it."""
+        tip = self.data.site_xpos[self._site_tip]
+        force = np.zeros(3) if self.hand is None else np.asarray(self.hand(self.time), dtype=float)
+        if self.environment is not None:
+            force = force - self.environment.into * self._environment_push(tip)
+        if self.hand is not None or self.environment is not None:
+            self._apply_point_force(self._tool_body, tip, force)
+        if self.body_push is not None:
+            body = self.model.body(self.body_push.body).id
+            self._apply_point_force(body, self.body_push_point(), np.asarray(self.body_push.force_world(self.time), dtype=float))
+
+    def _environment_push(self, tip: np.ndarray) -> float:
+        env = self.environment
+        depth = float(env.into @ (tip - env.face))
+        rate = float(env.into @ (self.data.site_xmat[self._site_tip].reshape(3, 3) @ self.tool_tip_twist()[:3]))
+        accel = (rate - self._environment_rate) / self.physics_period
+        self._environment_rate = rate
+        self.environment_force = env.force(depth, rate, accel)
+        return self.environment_force
+
+    def _apply_point_force(self, body: int, point_world: np.ndarray, force_world: np.ndarray) -> None:
+        self.data.xfrc_applied[body, :3] = force_world
+        self.data.xfrc_applied[body, 3:] = cross3(point_world - self.data.xipos[body], force_world)
+
+    def body_push_point(self) -> np.ndarray:
+        """Where the body push acts now, world frame [m]."""
+        body = self.model.body(self.body_push.body).id
+        return self.data.xpos[body] + self.data.xmat[body].reshape(3, 3) @ self.body_push.point_body
 
     def step_torque(self, torque: np.ndarray, period: float) -> None:
         """Hold joint torques for ``period`` seconds (clipped by the motors' ctrlrange)."""
         self.data.ctrl[:] = torque
         substeps = physics_substeps(period, self.physics_period)
         for substep in range(substeps):
-            self._apply_hand()
+            self._apply_external_forces()
             if substep == substeps - 1:  # the state the F/T reading of this step belongs to
                 self._remember_sensor_state()
             mujoco.mj_step(self.model, self.data)
@@ -118,7 +193,7 @@ class ArmSim:
             self.data.ctrl[:] = self._mass[:n, :n] @ accel + self.data.qfrc_bias[:n] + self._damping * dq
             if feedforward is not None:
                 self.data.ctrl[:] += feedforward
-            self._apply_hand()
+            self._apply_external_forces()
             self._remember_sensor_state()
             mujoco.mj_step2(self.model, self.data)
 

@@ -115,6 +115,20 @@ def bench_arm_closed_loop(n: int) -> BenchResult:
     return time_calls(tick, n, warmup=200)
 
 
+def bench_arm_nullspace_step(n: int) -> BenchResult:
+    """One tick of seed 004's controller on the arm: Pinocchio terms (M, C, g, J, J̇), the task /
+    null-space decomposition (J#, Z, Ż, Z#, Ξ_x, Ξ_ϑ, η's), the law with its observer, τ."""
+    from interaction.types import PointReference
+    from sims.arm import ArmSim, build_arm_model
+    from sims.scenarios.arm_redundancy import make_controller
+
+    controller = make_controller("observer")
+    sim = ArmSim(build_arm_model(None), controller.law.posture + 0.05)
+    measured = sim.state()
+    reference = PointReference(sim.tool_tip_pose().translation + 0.01, np.zeros(3), np.zeros(3))
+    return time_calls(lambda: controller.step(measured, reference), n)
+
+
 def bench_hex_step(n: int) -> BenchResult:
     """One hexarotor controller tick: tool state, rigid-body task dynamics, 6-D impedance, wrench to
     the body, allocation (exact inverse; the QP when infeasible), rotor-lag inversion."""
@@ -162,6 +176,7 @@ BENCHMARKS: dict[str, Callable[[int], BenchResult]] = {
     "core.admittance6d": bench_admittance6d,
     "arm.step": bench_arm_step,
     "arm.closed_loop_ms": bench_arm_closed_loop,
+    "arm.nullspace_step": bench_arm_nullspace_step,
     "hex.step": bench_hex_step,
     "hex.allocation_qp": bench_hex_qp,
     "hex.closed_loop_2ms": bench_hex_closed_loop,

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 import click
 
@@ -33,8 +34,9 @@ def list_scenarios() -> None:
 @click.argument("name")
 @click.option("--duration", type=click.FloatRange(min=0.0, min_open=True), default=None, help="Simulated seconds (the scenario's own default if omitted).")
 @click.option("--record", "record", type=click.Path(dir_okay=False), default=None, help="Write a rerun recording (.rrd) of the run.")
+@click.option("--plot", "plot", type=click.Path(dir_okay=False), default=None, help="Write the scenario's figure (.png), for scenarios that draw one.")
 @click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object instead of the table.")
-def run(name: str, duration: float | None, record: str | None, as_json: bool) -> None:
+def run(name: str, duration: float | None, record: str | None, plot: str | None, as_json: bool) -> None:
     """Run scenario NAME headless and report its metrics."""
     try:
         scenario = registry.get(name)
@@ -42,14 +44,19 @@ def run(name: str, duration: float | None, record: str | None, as_json: bool) ->
         raise click.UsageError(str(error.args[0])) from None
     if record is not None and not record.endswith(".rrd"):
         raise click.UsageError(f"--record expects a .rrd file, got {record!r}")
+    if plot is not None and not plot.endswith(".png"):
+        raise click.UsageError(f"--plot expects a .png file, got {plot!r}")
     progress = SILENT if as_json else Progress()
-    report = scenario.run(registry.RunOptions(duration=duration, recorder=Recorder(record), progress=progress))
+    options = registry.RunOptions(duration=duration, recorder=Recorder(record), progress=progress, plot=Path(plot) if plot else None)
+    report = scenario.run(options)
     if as_json:
         click.echo(json.dumps(report.to_json()))
     else:
         click.echo(report.render())
         if record:
             click.echo(f"recording: {record} (open with `rerun {record}`)")
+        if plot:
+            click.echo(f"figure: {plot}" if Path(plot).exists() else f"figure: none ({name} draws no figure)")
     sys.exit(0 if report.passed else 1)
 
 

@@ -60,7 +60,7 @@ def test_table_output_and_failure_exit_code() -> None:
     assert "metric" in result.stdout and "FAIL" in result.stdout
 
 
-@pytest.mark.parametrize("args", [("run", "no-such-scenario"), ("run", "core-point-mass", "--duration", "-1"), ("run", "core-point-mass", "--record", "x.txt"), ("bench", "nope")])
+@pytest.mark.parametrize("args", [("run", "no-such-scenario"), ("run", "core-point-mass", "--duration", "-1"), ("run", "core-point-mass", "--record", "x.txt"), ("run", "core-point-mass", "--plot", "x.txt"), ("bench", "nope")])
 def test_usage_errors_exit_2(args) -> None:
     """Unknown names and bad options are usage errors (exit 2) with a message."""
     result = interact(*args)

@@ -6,6 +6,8 @@ a command for one of the arm's two interfaces comes out.
 
 * :class:`ArmTorqueController`: the torque interface. Task space at the tool (Λ, μ, γ), a
   wrench-level law from the core, then :class:`~platforms.arm.actuation.TorqueMap`.
+* :class:`ArmNullSpaceController`: the torque interface for seed 004's redundancy laws: a 3-D
+  tool-position task, its task/null-space decomposition, then the law's torques.
 * :class:`ArmAdmittanceController`: the embedded position servo (seed 001: admittance is the law
   for an arm whose servo the controller cannot bypass). F/T wrench → the core's
   :class:`~interaction.admittance.SpatialAdmittance` (compliant frame Σ_t) → resolved-rate
@@ -24,10 +26,13 @@ import numpy as np
 
 from interaction.admittance import SpatialAdmittance
 from interaction.gains import ImpedanceGains
-from interaction.types import Fault, PoseReference, TaskDynamics, ToolState, TorqueCommand, WrenchCommand
+from interaction.multi_priority import MultiPriorityImpedance, ProjectedNullSpaceImpedance
+from interaction.types import Fault, JointState, PointReference, PoseReference, TaskDynamics, ToolState, TorqueCommand, WrenchCommand
+from interaction.validation import all_finite
 from platforms.arm.actuation import TorqueMap
 from platforms.arm.inverse_kinematics import ResolvedRate
 from platforms.arm.model import ArmModel, ArmState
+from platforms.arm.null_space import ArmNullSpace
 from platforms.arm.task_space import ArmTaskSpace
 
 LawStep = Callable[[ToolState, TaskDynamics], WrenchCommand]
@@ -70,6 +75,32 @@ class ArmTorqueController:
         tool = self.task.tool_state(measured.wrench_ext_tool, measured.acceleration if self.joint_accel else None)
         self.last_state = tool
         return self.torque_map.torques(self.law_step(tool, self.task.dynamics), measured.velocity)
+
+
+class ArmNullSpaceController:
+    """Measured joint state → joint torques through a redundancy law of seed 004.
+
+    Args:
+        model: the arm model.
+        law: :class:`~interaction.multi_priority.MultiPriorityImpedance` or the comparison
+            :class:`~interaction.multi_priority.ProjectedNullSpaceImpedance`.
+        q0: the configuration the null-space basis is chosen at (the start).
+
+    A non-finite joint state reaches the law with the last valid decomposition; the law then
+    holds its last torque (flagged ``INVALID_MEASUREMENT``).
+    """
+
+    interface = "torque"
+
+    def __init__(self, model: ArmModel, law: MultiPriorityImpedance | ProjectedNullSpaceImpedance, q0: np.ndarray) -> None:
+        self.null_space = ArmNullSpace(model, q0)
+        self.law = law
+
+    def step(self, measured: ArmState, reference: PointReference) -> TorqueCommand:
+        """One tick: τ for the coming period, the tool tip tracking ``reference`` (world)."""
+        if all_finite(measured.position, measured.velocity):
+            self.null_space.update(measured.position, measured.velocity)
+        return self.law.step(self.null_space.task_state(), JointState(measured.position, measured.velocity), reference, self.null_space.dynamics)
 
 
 class ArmAdmittanceController:

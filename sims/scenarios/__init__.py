@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Callable
 
 from sims.progress import SILENT, Progress
@@ -12,11 +13,13 @@ from sims.report import ScenarioReport
 
 @dataclass(frozen=True)
 class RunOptions:
-    """How a scenario is run: simulated duration override, recording, progress."""
+    """How a scenario is run: simulated duration override, recording, figure, progress."""
 
     duration: float | None = None
     recorder: Recorder = Recorder(None)
     progress: Progress = SILENT
+    plot: Path | None = None
+    """Where to write the scenario's PNG figure, for the scenarios that draw one."""
 
 
 @dataclass(frozen=True)
@@ -46,7 +49,7 @@ def register(name: str, description: str, *, in_demo: bool = False) -> Callable:
 
 def all_scenarios() -> dict[str, Scenario]:
     """Every registered scenario, by name (imports the scenario modules on first use)."""
-    from sims.scenarios import arm, arm_zenoh, core, hexarotor, hexarotor_mavlink  # noqa: F401  (registers on import)
+    from sims.scenarios import arm, arm_redundancy, arm_zenoh, core, hexarotor, hexarotor_mavlink  # noqa: F401  (registers on import)
 
     return dict(sorted(_REGISTRY.items()))
 

@@ -1,0 +1,190 @@
+"""Multi-priority interaction control of a redundant arm (seed 004 §3.3–3.4).
+
+First priority: the task x tracks x_r (seed 004 eq. (26)–(29)), with an adaptive disturbance
+observer for the external torque (eq. (30)). Second priority: a compliant null-space motion
+(eq. (32)–(34)). Both act through the decomposition of :mod:`interaction.redundancy`:
+τ = JᵀF_x + Z#ᵀF_ϑ (eq. (35)–(36)).
+
+Signs. This module writes τ_ext for the joint torque the environment applies, on the right of
+M q̈ + c + g = τ + τ_ext (the seed's eq. (7) puts τ_e on the left, so τ_e = −τ_ext). The printed
+equations are not sign-consistent, and taken literally two of them are unstable:
+
+* eq. (27) prints ẋ_s = ẋ_r + K_a e; then z = 0 means ė = +K_a e, a growing error. Here
+  ẋ_s = ẋ_r − K_a e, so z = ė + K_a e (the sliding variable of seed 004's ref. [46]).
+* eq. (32)–(33) add +(K_v + η_ϑϑ)ϑ̃ + ZᵀK_φq̃ (positive feedback); the closed loop the paper
+  states, eq. (34), needs them subtracted, as here.
+* with τ_ext, the law F_x = Ξ_x ẍ_s − (K_p + η_xx)z + η_x + g_x − J#ᵀτ̂_ext gives
+  Ξ_x ż = −(K_p + η_xx)z + J#ᵀ(τ_ext − τ̂_ext), eq. (31), and the adaptation law as printed,
+  eq. (30), τ̂̇ = Γ⁻¹J#z, then cancels the cross terms of V = ½zᵀΞ_xz + ½τ̃ᵀΓτ̃ (eq. (37)–(41)).
+
+Gains in impedance terms: with K_p = B (task damping) and K_a = B⁻¹K, the feedback −K_p z =
+−B ė − K e is a spring K and damper B on the task error: the paper's experiment quotes its task
+gains this way (K_p = 1000, B_p = 30 → K = 1000 N/m, B = 30 N·s/m here).
+
+Safe action: see :mod:`interaction.safe_output` (hold the last torque, counted); the observer
+does not integrate on a held tick, and its estimate is kept within the joint torque limits.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from interaction.errors import ConfigurationError, ShapeError
+from interaction.limits import TorqueLimits
+from interaction.redundancy import DecoupledDynamics
+from interaction.safe_output import SafeOutput
+from interaction.types import Diagnostics, Fault, JointState, PointReference, PointState, TorqueCommand
+from interaction.validation import all_finite, as_matrix, as_vector, check_symmetric_definite
+
+
+class DisturbanceObserver:
+    """Adaptive estimate τ̂_ext of the external joint torque, seed 004 eq. (30): τ̂̇ = Γ⁻¹ J# z.
+
+    Discretised with forward Euler at the control period; each entry kept within ±``bound``
+    (an estimate beyond what the motors can oppose serves no purpose and would wind up).
+
+    Args:
+        rate: Γ⁻¹ (n × n, symmetric positive definite; scalar or diagonal accepted) [1/(kg·s)].
+        bound: |τ̂_i| ≤ bound_i [N·m].
+        period: h [s].
+    """
+
+    def __init__(self, rate: object, bound: np.ndarray, *, period: float) -> None:
+        bound = np.array(bound, dtype=float)
+        self.rate = as_matrix("observer rate Γ⁻¹", rate, bound.shape[0])
+        check_symmetric_definite("observer rate Γ⁻¹", self.rate, definite=True)
+        if not period > 0 or np.any(~(bound > 0)):
+            raise ConfigurationError(f"period and bound must be positive, got {period}, {bound.tolist()}")
+        self.bound = bound
+        self.period = float(period)
+        self.estimate = np.zeros(bound.shape[0])
+        """τ̂_ext [N·m], joint space."""
+
+    def update(self, jacobian_inverse: np.ndarray, sliding_error: np.ndarray) -> None:
+        """One step of eq. (30) with this tick's J# and z."""
+        self.estimate = np.clip(self.estimate + self.period * self.rate.dot(jacobian_inverse.dot(sliding_error)), -self.bound, self.bound)
+
+    def reset(self) -> None:
+        self.estimate = np.zeros_like(self.estimate)
+
+
+class _NullSpaceLaw:
+    """What both redundancy laws share: validated gains, posture, the checks, the safe output."""
+
+    def __init__(self, stiffness: object, damping: object, null_stiffness: object, posture: np.ndarray, torque_limits: TorqueLimits) -> None:
+        n = torque_limits.max_abs.shape[0]
+        if np.ndim(stiffness) == 0:
+            raise ShapeError("task stiffness must be a (m,) diagonal or an (m, m) matrix (it fixes the task dimension m)")
+        m = np.shape(stiffness)[0]
+        self.task_dimension = m
+        self.posture = as_vector("posture q_d", posture, n)
+        self.stiffness = as_matrix("task stiffness K", stiffness, m)
+        self.damping = as_matrix("task damping B", damping, m)
+        self.null_stiffness = as_matrix("null-space stiffness K_φ", null_stiffness, n)
+        check_symmetric_definite("task stiffness K", self.stiffness, definite=True)
+        check_symmetric_definite("task damping B", self.damping, definite=True)
+        check_symmetric_definite("null-space stiffness K_φ", self.null_stiffness, definite=False)
+        self._output = SafeOutput(n, torque_limits, TorqueCommand)
+
+    @property
+    def diagnostics(self) -> Diagnostics:
+        return self._output.diagnostics
+
+    def _usable(self, task: PointState, joints: JointState) -> bool:
+        if task.position_world.shape != (self.task_dimension,) or joints.position.shape != self.posture.shape:
+            raise ShapeError(
+                f"expected a {self.task_dimension}-D task and {self.posture.shape[0]} joints, got {task.position_world.shape}, {joints.position.shape}"
+            )
+        return all_finite(task.position_world, task.velocity_world, joints.position, joints.velocity)
+
+
+class MultiPriorityImpedance(_NullSpaceLaw):
+    """Seed 004's controller, eq. (26)–(36), with the signs of the module docstring.
+
+    Args:
+        stiffness, damping: task K, B (m × m; K_p = B, K_a = B⁻¹K) [N/m, N·s/m].
+        null_stiffness: K_φ on q̃ = q − q_d (n × n) [N·m/rad].
+        null_damping: K_v on ϑ̃ = ϑ − ϑ_d (r × r, ϑ coordinates) [N·m·s/rad].
+        posture: q_d, the joint configuration the null space springs back to [rad].
+        torque_limits: per-joint bounds on τ.
+        observer: the disturbance observer; None for the law without it (τ̂ = 0).
+
+    The desired null motion is ϑ_d = 0 (seed 004 Remark 4: keep the configuration).
+    """
+
+    def __init__(
+        self,
+        *,
+        stiffness: object,
+        damping: object,
+        null_stiffness: object,
+        null_damping: object,
+        posture: np.ndarray,
+        torque_limits: TorqueLimits,
+        observer: DisturbanceObserver | None = None,
+    ) -> None:
+        super().__init__(stiffness, damping, null_stiffness, posture, torque_limits)
+        self.null_damping = as_matrix("null-space damping K_v", null_damping, self.posture.shape[0] - self.task_dimension)
+        check_symmetric_definite("null-space damping K_v", self.null_damping, definite=True)
+        self._sliding_gain = np.linalg.solve(self.damping, self.stiffness)  # K_a = B⁻¹K
+        self.observer = observer
+
+    @property
+    def disturbance_estimate(self) -> np.ndarray:
+        """τ̂_ext [N·m] (zeros without an observer)."""
+        return np.zeros_like(self.posture) if self.observer is None else self.observer.estimate
+
+    def step(self, task: PointState, joints: JointState, reference: PointReference, dynamics: DecoupledDynamics) -> TorqueCommand:
+        """One tick: task state x, ẋ (task frame), joint state, reference x_r(t), decomposition."""
+        if not self._usable(task, joints):
+            return self._output.hold(Fault.INVALID_MEASUREMENT)
+        d = dynamics
+        error = task.position_world - reference.position_world  # e = x − x_r, eq. (26)
+        error_rate = task.velocity_world - reference.velocity_world
+        sliding = error_rate + self._sliding_gain.dot(error)  # z = ẋ − ẋ_s, ẋ_s = ẋ_r − K_a e
+        accel_sliding = reference.accel_world - self._sliding_gain.dot(error_rate)  # ẍ_s
+        task_force = d.task_inertia.dot(accel_sliding) - (self.damping + d.task_coriolis).dot(sliding) + d.task_bias + d.task_gravity  # eq. (29)
+        if self.observer is not None:
+            task_force = task_force - d.jacobian_inverse.T.dot(self.observer.estimate)
+        null_force = (  # eq. (33) with ϑ_d = 0
+            -(self.null_damping + d.null_coriolis).dot(d.null_velocity)
+            - d.basis.T.dot(self.null_stiffness.dot(joints.position - self.posture))
+            + d.null_bias
+            + d.null_gravity
+        )
+        command = self._output.finish(d.torque(task_force, null_force), joints.velocity)
+        if self.observer is not None and command.fault is Fault.NONE:
+            self.observer.update(d.jacobian_inverse, sliding)
+        return command
+
+
+class ProjectedNullSpaceImpedance(_NullSpaceLaw):
+    """The comparison controller of seed 004 §4.2.1 (its ref. [47], Park & Khatib): operational-
+    space PD with full dynamics compensation, and a joint-space posture torque through the
+    dynamically consistent projector N = I − JᵀJ#ᵀ = Z#ᵀZᵀ; no disturbance observer.
+
+    τ = Jᵀ(Ξ_x ẍ_r − B ė − K e + η_x + g_x) + N(g − K_φ q̃ − D q̇); the gravity share uses
+    Jᵀg_x + Z#ᵀg_ϑ = g, so τ = JᵀF_x + Z#ᵀ(Zᵀ(−K_φ q̃ − D q̇) + g_ϑ).
+
+    Args: as :class:`MultiPriorityImpedance`, with ``null_damping`` D acting on q̇ (n × n).
+    """
+
+    def __init__(
+        self, *, stiffness: object, damping: object, null_stiffness: object, null_damping: object, posture: np.ndarray, torque_limits: TorqueLimits
+    ) -> None:
+        super().__init__(stiffness, damping, null_stiffness, posture, torque_limits)
+        self.joint_damping = as_matrix("joint damping D", null_damping, self.posture.shape[0])
+        check_symmetric_definite("joint damping D", self.joint_damping, definite=True)
+
+    def step(self, task: PointState, joints: JointState, reference: PointReference, dynamics: DecoupledDynamics) -> TorqueCommand:
+        """One tick (arguments as :meth:`MultiPriorityImpedance.step`)."""
+        if not self._usable(task, joints):
+            return self._output.hold(Fault.INVALID_MEASUREMENT)
+        d = dynamics
+        error = task.position_world - reference.position_world
+        error_rate = task.velocity_world - reference.velocity_world
+        task_force = (
+            d.task_inertia.dot(reference.accel_world) - self.damping.dot(error_rate) - self.stiffness.dot(error) + d.task_bias + d.task_gravity
+        )
+        posture_torque = -self.null_stiffness.dot(joints.position - self.posture) - self.joint_damping.dot(joints.velocity)
+        return self._output.finish(d.torque(task_force, d.basis.T.dot(posture_torque) + d.null_gravity), joints.velocity)

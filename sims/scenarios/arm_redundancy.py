@@ -1,0 +1,481 @@
+"""Seed 004's experiments on the UR5e-like arm: a 3-D tool-position task, three redundant DoF.
+
+* ``arm-nullspace-push`` (§4.2.1): hold x_d while a person pushes the elbow for 20 s.
+* ``arm-nullspace-track`` (§4.2.2): track z_d = z_0 + 0.05 sin(0.3 t) with the same push.
+* ``arm-impedance-learning`` (§4.3): press into an unknown mass–spring–damper plate, trial after
+  trial, learning C_d(t), G_d(t); §4.3.1's own 1-D simulation is reproduced alongside.
+
+Gains: the paper's (§4.2.1), translation block, unchanged: K_p = 1000, B_p = 30 (task K, B),
+K_v = 10 (joint stiffness K_φ), B_v = 0.4 (null-space damping K_v). The arm's 150 N·m joints carry
+them without saturating. The observer rate Γ⁻¹ = 200 is ours (the paper gives none).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from interaction.impedance_learning import ImpedanceLearning, ImpedanceProfile, ImpedanceReference, TrialRecord
+from interaction.limits import TorqueLimits
+from interaction.multi_priority import DisturbanceObserver, MultiPriorityImpedance, ProjectedNullSpaceImpedance
+from interaction.types import PointReference
+from platforms.arm.controllers import ArmNullSpaceController
+from platforms.arm.model import HOME
+from sims.arm import ArmSim, BodyPush, SpringDamperEnvironment, build_arm_model
+from sims.plots import Panel, save_figure
+from sims.report import Metric, ScenarioReport, Table
+from sims.scenarios import RunOptions, register
+from sims.scenarios.arm import PERIOD, arm_model
+
+TASK_STIFFNESS = 1000.0  # K [N/m] (the paper's K_p, translation)
+TASK_DAMPING = 30.0  # B [N·s/m] (the paper's B_p)
+NULL_STIFFNESS = 10.0  # K_φ [N·m/rad] (the paper's K_v)
+NULL_DAMPING = 0.4  # K_v [N·m·s/rad] (the paper's B_v)
+OBSERVER_RATE = 200.0  # Γ⁻¹
+
+VARIANTS = ("observer", "no-observer", "conventional")
+"""seed 004's controller with and without the disturbance observer, and its comparison [47]."""
+
+
+def make_controller(variant: str, q0: np.ndarray = HOME) -> ArmNullSpaceController:
+    """One of :data:`VARIANTS` on the arm, springing back to q0."""
+    model = arm_model()
+    common = dict(
+        stiffness=np.full(3, TASK_STIFFNESS),
+        damping=np.full(3, TASK_DAMPING),
+        null_stiffness=NULL_STIFFNESS,
+        posture=q0,
+        torque_limits=TorqueLimits(model.torque_limits),
+    )
+    if variant == "conventional":
+        law = ProjectedNullSpaceImpedance(null_damping=NULL_DAMPING, **common)
+    elif variant in ("observer", "no-observer"):
+        observer = DisturbanceObserver(OBSERVER_RATE, model.torque_limits, period=PERIOD) if variant == "observer" else None
+        law = MultiPriorityImpedance(null_damping=NULL_DAMPING, observer=observer, **common)
+    else:
+        raise ValueError(f"unknown variant {variant!r}; known: {VARIANTS}")
+    return ArmNullSpaceController(model, law, q0)
+
+
+def elbow_push(start: float, stop: float, *, mean: float = 30.0, swing: float = 10.0, ramp: float = 0.5) -> BodyPush:
+    """A person pushing the forearm 0.1 m from the elbow, horizontally (+x, toward the base's
+    axis), with 20–40 N (mean ± swing at 0.1 Hz), ramped in and out over ``ramp`` s."""
+
+    def force(t: float) -> np.ndarray:
+        if not start < t < stop:
+            return np.zeros(3)
+        envelope = min(1.0, (t - start) / ramp, (stop - t) / ramp)
+        return np.array((envelope * (mean + swing * math.sin(2 * math.pi * 0.1 * (t - start))), 0.0, 0.0))
+
+    return BodyPush("forearm_link", np.array((-0.1, 0.0, 0.0)), force)
+
+
+@dataclass
+class HoldRun:
+    """Time series of one run: φ(t) = ‖x − x_d‖/√3 (seed 004 §4.2.1's RMSE, from MuJoCo's tool
+    tip), the joints, the push point, the observer's estimate, the torques."""
+
+    times: np.ndarray
+    rmse: np.ndarray
+    joints: np.ndarray
+    push_point: np.ndarray
+    estimate: np.ndarray
+    torques: np.ndarray
+    saturated_ticks: int = 0
+    pushing: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+
+
+def run_with_push(variant: str, desired: Callable[[float], PointReference], push: BodyPush, duration: float, progress=None) -> HoldRun:
+    """Run one controller variant on the free arm under ``push``, tracking ``desired``."""
+    sim = ArmSim(build_arm_model(None), HOME)
+    sim.body_push = push
+    controller = make_controller(variant)
+    steps = int(round(duration / PERIOD))
+    run = HoldRun(*(np.zeros(shape) for shape in ((steps,), (steps,), (steps, 6), (steps, 3), (steps, 6), (steps, 6))))
+    run.pushing = np.zeros(steps, dtype=bool)
+    for k in range(steps):
+        reference = desired(sim.time)
+        command = controller.step(sim.state(), reference)
+        run.saturated_ticks += bool(command.limited)
+        run.torques[k] = command.torque
+        run.pushing[k] = np.any(push.force_world(sim.time) != 0.0)
+        sim.step_torque(command.torque, PERIOD)
+        run.times[k] = sim.time
+        run.rmse[k] = np.linalg.norm(sim.tool_tip_pose().translation - desired(sim.time).position_world) / math.sqrt(3.0)
+        run.joints[k] = sim.data.qpos[:6]
+        run.push_point[k] = sim.body_push_point()
+        law = controller.law
+        run.estimate[k] = law.disturbance_estimate if isinstance(law, MultiPriorityImpedance) else 0.0
+        if progress is not None and k % 250 == 0:
+            progress.update(k, steps)
+    return run
+
+
+def fixed_point(position: np.ndarray) -> Callable[[float], PointReference]:
+    reference = PointReference(position, np.zeros(3), np.zeros(3))
+    return lambda t: reference
+
+
+def sine_in_z(start: np.ndarray, amplitude: float = 0.05, frequency: float = 0.3) -> Callable[[float], PointReference]:
+    """x_d = x_0 + [0, 0, A sin(ω t)] (seed 004 §4.2.2), with its velocity and acceleration."""
+
+    def reference(t: float) -> PointReference:
+        s, c = math.sin(frequency * t), math.cos(frequency * t)
+        lift = np.array((0.0, 0.0, 1.0))
+        return PointReference(start + amplitude * s * lift, amplitude * frequency * c * lift, -amplitude * frequency**2 * s * lift)
+
+    return reference
+
+
+def home_tip() -> np.ndarray:
+    return ArmSim(build_arm_model(None), HOME).tool_tip_pose().translation.copy()
+
+
+def _record_runs(recorder, name: str, runs: dict[str, HoldRun]) -> None:
+    if not recorder.enabled:
+        return
+    for variant, run in runs.items():
+        for k in range(0, len(run.times), 10):
+            recorder.log(f"{name}/{variant}/rmse", run.times[k], run.rmse[k])
+            recorder.log(f"{name}/{variant}/joints", run.times[k], run.joints[k])
+            recorder.log(f"{name}/{variant}/observer_estimate", run.times[k], run.estimate[k])
+            recorder.log(f"{name}/{variant}/torque", run.times[k], run.torques[k])
+    recorder.save()
+
+
+def _plot_runs(path, title: str, runs: dict[str, HoldRun]) -> None:
+    if path is None:
+        return
+    observer = runs["observer"]
+    panels = [
+        Panel("tracking RMSE φ(t) (seed 004 Fig. 10)", "t [s]", "φ [m]", [(variant, run.times, run.rmse) for variant, run in runs.items()]),
+        Panel(
+            "joints, with the observer (Fig. 7)",
+            "t [s]",
+            "q − q₀ [rad]",
+            [(f"q{i + 1}", observer.times, observer.joints[:, i] - HOME[i]) for i in range(6)],
+        ),
+        Panel("observer estimate τ̂_ext (Fig. 9)", "t [s]", "[N·m]", [(f"τ̂{i + 1}", observer.times, observer.estimate[:, i]) for i in range(6)]),
+        Panel("torques, with the observer (Fig. 8)", "t [s]", "τ [N·m]", [(f"τ{i + 1}", observer.times, observer.torques[:, i]) for i in range(6)]),
+    ]
+    save_figure(path, panels, title=title)
+
+
+def _variant_rows(runs: dict[str, HoldRun]) -> tuple[tuple[str, ...], ...]:
+    rows = []
+    for variant, run in runs.items():
+        displacement = np.abs(run.joints - HOME).max()
+        moved = np.linalg.norm(run.push_point - run.push_point[0], axis=1).max()
+        rows.append(
+            (
+                variant,
+                f"{run.rmse.max() * 1e3:.3f}",
+                f"{np.sqrt(np.mean(run.rmse**2)) * 1e3:.3f}",
+                f"{displacement:.3f}",
+                f"{moved * 1e3:.1f}",
+                str(run.saturated_ticks),
+            )
+        )
+    return tuple(rows)
+
+
+VARIANT_COLUMNS = ("controller", "rmse_max_mm", "rmse_rms_mm", "joint_displacement_rad", "elbow_moved_mm", "saturated_ticks")
+PUSH_START, PUSH_STOP = 2.0, 22.0  # [s]: 20 s of pushing
+
+
+@register(
+    "arm-nullspace-push",
+    "Seed 004 §4.2.1: hold the tool while a person pushes the elbow for 20 s; with/without the observer, and the conventional null-space controller",
+)
+def run_arm_nullspace_push(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("arm-nullspace-push")
+    duration = options.duration or PUSH_STOP + 2.0
+    push, desired = elbow_push(PUSH_START, PUSH_STOP), fixed_point(home_tip())
+    runs = {}
+    for variant in VARIANTS:
+        options.progress.start(f"elbow push ({variant})")
+        runs[variant] = run_with_push(variant, desired, push, duration, options.progress)
+    observer, conventional = runs["observer"], runs["conventional"]
+    ratio = observer.rmse.max() / conventional.rmse.max()
+    report.metrics += [
+        Metric.at_most("ee_rmse_max_m", observer.rmse.max(), 0.005, "m"),
+        Metric.reported("ee_rmse_max_no_dob_m", runs["no-observer"].rmse.max(), "m"),
+        Metric.reported("ee_rmse_max_conventional_m", conventional.rmse.max(), "m"),
+        Metric.at_most("rmse_max_ratio_vs_conventional", ratio, 0.5, "1"),
+        Metric.at_least("joint_displacement_rad", np.abs(observer.joints - HOME).max(), 0.1, "rad"),
+        Metric.equal("saturated_ticks", float(sum(run.saturated_ticks for run in runs.values())), 0.0),
+    ]
+    report.tables.append(
+        Table("the three controllers under the same 20–40 N elbow push (φ = ‖x − x_d‖/√3, MuJoCo's tool tip)", VARIANT_COLUMNS, _variant_rows(runs))
+    )
+    report.notes.append(
+        f"seed 004 reports the proposed controller's max RMSE about half the comparison's; here it is {ratio:.2f}× (the observer's integral action removes the push's task-space share)."
+    )
+    _record_runs(options.recorder, "arm_nullspace_push", runs)
+    _plot_runs(options.plot, "arm-nullspace-push: elbow pushed 20–40 N for 20 s, tool held", runs)
+    return report
+
+
+TRACK_PUSH_START, TRACK_PUSH_STOP = 4.0, 18.0  # [s]
+
+
+@register("arm-nullspace-track", "Seed 004 §4.2.2: track z_d = z_0 + 0.05 sin(0.3 t) while the elbow is pushed; RMSE with and without the observer")
+def run_arm_nullspace_track(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("arm-nullspace-track")
+    duration = options.duration or 2 * math.pi / 0.3 + 1.0  # one period of the sine
+    push, desired = elbow_push(TRACK_PUSH_START, TRACK_PUSH_STOP), sine_in_z(home_tip())
+    runs = {}
+    for variant in ("observer", "no-observer"):
+        options.progress.start(f"tracking with push ({variant})")
+        runs[variant] = run_with_push(variant, desired, push, duration, options.progress)
+    rms = {variant: float(np.sqrt(np.mean(run.rmse**2))) for variant, run in runs.items()}
+    report.metrics += [
+        Metric.at_most("ee_rmse_m", rms["observer"], 0.002, "m"),
+        Metric.reported("ee_rmse_no_dob_m", rms["no-observer"], "m"),
+        Metric.at_most("rmse_ratio_observer_vs_without", rms["observer"] / rms["no-observer"], 0.5, "1"),
+        Metric.reported("ee_rmse_max_m", runs["observer"].rmse.max(), "m"),
+        Metric.reported("ee_rmse_max_no_dob_m", runs["no-observer"].rmse.max(), "m"),
+        Metric.at_least("joint_displacement_rad", np.abs(runs["observer"].joints - HOME).max(), 0.1, "rad"),
+    ]
+    report.tables.append(Table("tracking z_d = z_0 + 0.05 sin(0.3 t), elbow pushed 20–40 N from 4 s to 18 s", VARIANT_COLUMNS, _variant_rows(runs)))
+    _record_runs(options.recorder, "arm_nullspace_track", runs)
+    _plot_runs(options.plot, "arm-nullspace-track: z sine, elbow pushed 4–18 s", runs)
+    return report
+
+
+# --------------------------------------------------------------------------------------------
+# arm-impedance-learning: seed 004 §4.3, trials against an unknown mass–spring–damper plate
+# --------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class LearningSetup:
+    """One impedance-learning experiment along one axis (defaults: the arm pressing down).
+
+    The environment (eq. (9)) is a :class:`~sims.arm.SpringDamperEnvironment` under the tool tip:
+    M_e, C_e, G_e below, known to the simulation only. x_d(t) = depth (1 − e^{−t/τ}) into the plate, from first touch.
+    """
+
+    environment_mass: float = 0.5  # M_e [kg]
+    environment_damping: float = 30.0  # C_e [N·s/m]
+    environment_stiffness: float = 300.0  # G_e [N/m]
+    depth: float = 0.04  # [m]
+    time_constant: float = 0.5  # τ [s]
+    trial_length: float = 4.0  # t_f [s]
+    iterations: int = 12
+    initial_damping: float = 150.0  # C_d⁰ [N·s/m] (the paper: 15 C_e)
+    initial_stiffness: float = 300.0  # G_d⁰ [N/m] (the paper: G_e)
+    position_weight: float = 50.0  # a [1/m]
+    force_weight: float = 1.25  # b [1/(N·s)]
+    rate: float = 250.0  # |α_C| = |α_G|
+    minimum_damping: float = 10.0  # C_d floor [N·s/m]
+
+    def desired(self, t: float) -> tuple[float, float, float]:
+        """(x_d, ẋ_d, ẍ_d) along the press direction [m, m/s, m/s²]."""
+        decay = math.exp(-t / self.time_constant)
+        return self.depth * (1 - decay), self.depth * decay / self.time_constant, -self.depth * decay / self.time_constant**2
+
+    def learner(self) -> ImpedanceLearning:
+        return ImpedanceLearning(
+            position_weight=self.position_weight,
+            force_weight=self.force_weight,
+            damping_rate=self.rate,
+            stiffness_rate=self.rate,
+            period=PERIOD,
+            damping_bounds=(self.minimum_damping, math.inf),
+        )
+
+
+@dataclass
+class Trial:
+    """What one trial k measured (per tick): reference depth x_r, force f_e, the learner's record."""
+
+    times: np.ndarray
+    reference_depth: np.ndarray
+    force: np.ndarray
+    record: TrialRecord
+
+
+def press_trial(setup: LearningSetup, profile: ImpedanceProfile, inertia: float) -> Trial:
+    """One trial on the arm: the multi-priority controller (with observer) tracks x_r, which the
+    impedance model (eq. (10)) makes from x_d and the F/T force; the face starts just touched."""
+    sim = ArmSim(build_arm_model(None), HOME)
+    start = sim.tool_tip_pose().translation.copy()
+    down = np.array((0.0, 0.0, -1.0))
+    sim.environment = SpringDamperEnvironment(start, down, setup.environment_mass, setup.environment_damping, setup.environment_stiffness)
+    controller = make_controller("observer")
+    reference = ImpedanceReference(inertia, profile, period=PERIOD)
+    steps = profile.damping.shape[0]
+    times, depth, force = np.zeros(steps), np.zeros(steps), np.zeros(steps)
+    errors, rates = np.zeros(steps), np.zeros(steps)
+    for k in range(steps):
+        measured = sim.state()
+        pressing = -float(down @ (sim.tool_tip_pose().rotation @ measured.wrench_ext_tool[:3]))  # f_e: the tool's push on the plate along `down`
+        errors[k], rates[k], force[k] = reference.error, reference.error_rate, pressing
+        x_r, v_r, a_r = reference.step(pressing, setup.desired(sim.time))
+        depth[k], times[k] = x_r, sim.time
+        command = controller.step(measured, PointReference(start + x_r * down, v_r * down, a_r * down))
+        sim.step_torque(command.torque, PERIOD)
+    return Trial(times, depth, force, TrialRecord(errors, rates, force))
+
+
+def learn_impedance(
+    setup: LearningSetup, trial: Callable[[ImpedanceProfile], Trial], *, direction: float | None = None, progress=None
+) -> tuple[list[ImpedanceProfile], list[Trial], list[float]]:
+    """Trials k = 1 … N with eq. (19) between them: the profiles used, the trials, the costs."""
+    learner = setup.learner()
+    samples = int(round(setup.trial_length / PERIOD))
+    profile = ImpedanceProfile.constant(setup.initial_damping, setup.initial_stiffness, samples)
+    profiles, trials, costs = [], [], []
+    for k in range(setup.iterations):
+        if progress is not None:
+            progress.update(k, setup.iterations)
+        result = trial(profile)
+        profiles.append(profile)
+        trials.append(result)
+        costs.append(learner.cost(result.record))
+        profile = learner.update(profile, result.record, direction=direction)
+    return profiles, trials, costs
+
+
+PAPER_SIMULATION = LearningSetup(
+    environment_mass=0.0,
+    environment_damping=1.0,
+    environment_stiffness=10.0,
+    depth=0.2,
+    time_constant=1.0,
+    trial_length=10.0,
+    iterations=30,
+    initial_damping=15.0,
+    initial_stiffness=10.0,
+    position_weight=10.0,
+    force_weight=3.0,
+    rate=2.0,
+    minimum_damping=1e-3,
+)
+"""Seed 004 §4.3.1's simulation: M_e = 0, C_e = 1, G_e = 10, x_d = 0.2 − 0.2e^{−t}, C_d⁰ = 15,
+G_d⁰ = 10, α_C = α_G = 2, θ = ‖10 e_x − 3∫e_f‖, 30 iterations."""
+
+
+def ideal_trial(setup: LearningSetup, profile: ImpedanceProfile, inertia: float = 1.0) -> Trial:
+    """A trial on a robot that tracks x_r exactly, against the first-order environment
+    C_e ẋ + G_e x = f_e (M_e = 0, as §4.3.1): the learning law on its own, no arm dynamics."""
+    if setup.environment_mass != 0.0:
+        raise ValueError("ideal_trial models a massless environment (M_e = 0)")
+    reference = ImpedanceReference(inertia, profile, period=PERIOD)
+    steps = profile.damping.shape[0]
+    times, depth, force, errors, rates = (np.zeros(steps) for _ in range(5))
+    for k in range(steps):
+        t = k * PERIOD
+        desired = setup.desired(t)
+        x_r, v_r = desired[0] - reference.error, desired[1] - reference.error_rate
+        pressing = setup.environment_damping * v_r + setup.environment_stiffness * x_r
+        times[k], depth[k], force[k], errors[k], rates[k] = t, x_r, pressing, reference.error, reference.error_rate
+        reference.step(pressing, desired)
+    return Trial(times, depth, force, TrialRecord(errors, rates, force))
+
+
+@register(
+    "arm-impedance-learning", "Seed 004 §4.3: trial after trial against an unknown mass–spring–damper plate, learning C_d(t), G_d(t) by eq. (19)"
+)
+def run_arm_impedance_learning(options: RunOptions) -> ScenarioReport:
+    report = ScenarioReport("arm-impedance-learning")
+    setup = LearningSetup()
+    inertia = float(make_controller("observer").null_space.dynamics.task_inertia[2, 2])  # M_d = Λ_zz at HOME (Remark 1)
+    options.progress.start("impedance learning on the arm")
+    profiles, trials, costs = learn_impedance(setup, lambda profile: press_trial(setup, profile, inertia), progress=options.progress)
+    options.progress.start("seed 004 §4.3.1 (1-D, both signs)")
+    paper = {
+        sign: learn_impedance(PAPER_SIMULATION, lambda profile: ideal_trial(PAPER_SIMULATION, profile), direction=sign)[2] for sign in (-1.0, 1.0)
+    }
+    report.metrics += [
+        Metric.reported("cost_first", costs[0], "1"),
+        Metric.reported("cost_last", costs[-1], "1"),
+        Metric.at_most("cost_decrease_ratio", costs[-1] / costs[0], 0.5, "1"),
+        Metric.equal("cost_increases", float(np.count_nonzero(np.diff(costs) > 0)), 0.0),
+        Metric.reported("force_final_first_N", trials[0].force[-1], "N"),
+        Metric.reported("force_final_last_N", trials[-1].force[-1], "N"),
+        Metric.at_most("paper_sim_cost_decrease_ratio", paper[-1.0][-1] / paper[-1.0][0], 0.5, "1"),
+        Metric.reported("paper_sim_printed_sign_cost_ratio", paper[1.0][-1] / paper[1.0][0], "1"),
+    ]
+    rows = tuple(
+        (
+            str(k + 1),
+            f"{cost:.3f}",
+            f"{trial.force.max():.2f}",
+            f"{trial.force[-1]:.2f}",
+            f"{trial.reference_depth[-1] * 1e3:.1f}",
+            f"{profile.stiffness.mean():.1f}",
+            f"{profile.damping.mean():.1f}",
+        )
+        for k, (cost, trial, profile) in enumerate(zip(costs, trials, profiles))
+    )
+    report.tables.append(
+        Table(
+            f"the arm, {setup.iterations} trials of {setup.trial_length:g} s (M_d = Λ_zz = {inertia:.2f} kg)",
+            ("trial", "cost_rms_theta", "force_max_N", "force_end_N", "x_r_end_mm", "G_d_mean_N_per_m", "C_d_mean_Ns_per_m"),
+            rows,
+        )
+    )
+    report.tables.append(
+        Table(
+            "seed 004 §4.3.1 reproduced (ideal tracking, M_e = 0, C_e = 1, G_e = 10, 30 iterations)",
+            ("rates", "cost_first", "cost_last", "ratio"),
+            (
+                ("signed by Lemma 1 (λ𝒞ℬ > 0)", f"{paper[-1.0][0]:.3f}", f"{paper[-1.0][-1]:.3f}", f"{paper[-1.0][-1] / paper[-1.0][0]:.3f}"),
+                ("positive, as printed", f"{paper[1.0][0]:.3f}", f"{paper[1.0][-1]:.3f}", f"{paper[1.0][-1] / paper[1.0][0]:.3f}"),
+            ),
+        )
+    )
+    report.notes.append(
+        "the learned impedance softens (G_d falls) and the contact force falls: with f_d = 0 the cost rewards giving way."
+        " Seed 004 describes G_d rising and the force settling near 2 N in §4.3.1, which its own cost does not reward under either sign; its cost ratio (about 1/5) is close to ours."
+    )
+    _record_learning(options.recorder, profiles, trials, costs)
+    _plot_learning(options.plot, profiles, trials, costs)
+    return report
+
+
+def _record_learning(recorder, profiles: list[ImpedanceProfile], trials: list[Trial], costs: list[float]) -> None:
+    if not recorder.enabled:
+        return
+    for k, (profile, trial) in enumerate(zip(profiles, trials), start=1):
+        for i in range(0, len(trial.times), 10):
+            t = float(i * PERIOD)
+            recorder.log(f"arm_impedance_learning/damping/trial_{k:02d}", t, profile.damping[i])
+            recorder.log(f"arm_impedance_learning/stiffness/trial_{k:02d}", t, profile.stiffness[i])
+            recorder.log(f"arm_impedance_learning/force/trial_{k:02d}", t, trial.force[i])
+            recorder.log(f"arm_impedance_learning/reference_depth/trial_{k:02d}", t, trial.reference_depth[i])
+        recorder.log("arm_impedance_learning/cost", float(k), costs[k - 1])
+    recorder.save()
+
+
+def _plot_learning(path, profiles: list[ImpedanceProfile], trials: list[Trial], costs: list[float]) -> None:
+    if path is None:
+        return
+    t = np.arange(profiles[0].damping.shape[0]) * PERIOD
+    label = lambda k: f"k = {k}"  # noqa: E731
+    panels = [
+        Panel("interaction force f_e (seed 004 Fig. 20)", "t [s]", "[N]", [(label(k), t, trial.force) for k, trial in enumerate(trials, 1)], "Blues"),
+        Panel(
+            "reference depth x_r (Fig. 21)",
+            "t [s]",
+            "[mm]",
+            [(label(k), t, 1e3 * trial.reference_depth) for k, trial in enumerate(trials, 1)],
+            "Blues",
+        ),
+        Panel("stiffness G_d(t) (Fig. 23)", "t [s]", "[N/m]", [(label(k), t, p.stiffness) for k, p in enumerate(profiles, 1)], "Blues"),
+        Panel("damping C_d(t) (Fig. 24)", "t [s]", "[N·s/m]", [(label(k), t, p.damping) for k, p in enumerate(profiles, 1)], "Blues"),
+        Panel(
+            "position error e_x = x_d − x_r (Fig. 22)",
+            "t [s]",
+            "[mm]",
+            [(label(k), t, 1e3 * trial.record.error) for k, trial in enumerate(trials, 1)],
+            "Blues",
+        ),
+        Panel("cost: RMS of θ over the trial (Fig. 25)", "trial k", "[1]", [("cost", np.arange(1, len(costs) + 1), np.array(costs))]),
+    ]
+    save_figure(path, panels, title="arm-impedance-learning: iterations light to dark")

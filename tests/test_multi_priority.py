@@ -1,0 +1,128 @@
+"""Seed 004's multi-priority laws on the MuJoCo arm: rest states against their closed forms, the
+observer's integral action, and the safe actions."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from interaction.errors import GainError, ShapeError
+from interaction.limits import TorqueLimits
+from interaction.multi_priority import DisturbanceObserver, MultiPriorityImpedance, ProjectedNullSpaceImpedance
+from interaction.types import Fault, JointState, Limited, PointReference
+from platforms.arm.controllers import ArmNullSpaceController
+from platforms.arm.model import HOME, ArmModel
+from sims.arm import ArmSim, build_arm_model
+
+PERIOD = 1e-3
+STIFFNESS, DAMPING, NULL_STIFFNESS = 1000.0, 30.0, 10.0
+TAU_EXT = np.array((4.0, -6.0, 5.0, 1.5, -1.0, 0.5))  # a constant external joint torque [N·m]
+
+
+@pytest.fixture(scope="module")
+def arm() -> ArmModel:
+    return ArmModel.load()
+
+
+def make_law(arm: ArmModel, kind: str, **overrides):
+    common = dict(
+        stiffness=np.full(3, STIFFNESS),
+        damping=np.full(3, DAMPING),
+        null_stiffness=NULL_STIFFNESS,
+        posture=HOME,
+        torque_limits=TorqueLimits(arm.torque_limits),
+    )
+    common.update(overrides)
+    if kind == "conventional":
+        return ProjectedNullSpaceImpedance(null_damping=common.pop("null_damping", 5.0), **common)
+    observer = DisturbanceObserver(200.0, arm.torque_limits, period=PERIOD) if kind == "observer" else None
+    return MultiPriorityImpedance(null_damping=common.pop("null_damping", 5.0), observer=observer, **common)
+
+
+def settle(arm: ArmModel, law, duration: float) -> tuple[ArmSim, ArmNullSpaceController, np.ndarray]:
+    """Hold the HOME tool position under TAU_EXT (MuJoCo qfrc_applied: on the right of
+    M q̈ + c + g = τ + τ_ext, the module's convention) until rest."""
+    sim = ArmSim(build_arm_model(None), HOME)
+    controller = ArmNullSpaceController(arm, law, HOME)
+    target = sim.tool_tip_pose().translation.copy()
+    reference = PointReference(target, np.zeros(3), np.zeros(3))
+    sim.data.qfrc_applied[:6] = TAU_EXT
+    for _ in range(int(duration / PERIOD)):
+        sim.step_torque(controller.step(sim.state(), reference).torque, PERIOD)
+    controller.null_space.update(sim.data.qpos[:6].copy(), np.zeros(6))
+    return sim, controller, target
+
+
+@pytest.mark.parametrize("kind", ["no-observer", "conventional"])
+def test_rest_state_matches_the_closed_form_without_observer(arm, kind) -> None:
+    """At rest the task spring balances the push's task share and the joint spring its null share:
+    K e = J#ᵀτ_ext and ZᵀK_φ q̃ = Zᵀτ_ext (eq. (31), (34) with z = K_a e, ϑ̃ = 0)."""
+    sim, controller, target = settle(arm, make_law(arm, kind), 4.0)
+    d = controller.null_space.dynamics
+    error = sim.tool_tip_pose().translation - target
+    assert np.abs(sim.data.qvel[:6]).max() < 1e-3  # at rest (rad/s)
+    np.testing.assert_allclose(STIFFNESS * error, d.jacobian_inverse.T @ TAU_EXT, atol=0.02)  # N; the push's share is ~5 N
+    assert np.linalg.norm(d.jacobian_inverse.T @ TAU_EXT) > 1.0
+    q_tilde = sim.data.qpos[:6] - HOME
+    np.testing.assert_allclose(d.basis.T @ (NULL_STIFFNESS * q_tilde), d.basis.T @ TAU_EXT, atol=0.01)
+
+
+def test_observer_removes_the_task_error_and_estimates_the_push(arm) -> None:
+    """With eq. (30) the task error goes to zero under a constant push, and the estimate's task
+    share J#ᵀτ̂ converges to J#ᵀτ_ext; the null-space rest state is unchanged."""
+    law = make_law(arm, "observer")
+    sim, controller, target = settle(arm, law, 6.0)
+    d = controller.null_space.dynamics
+    assert np.linalg.norm(sim.tool_tip_pose().translation - target) < 2e-5
+    np.testing.assert_allclose(d.jacobian_inverse.T @ law.disturbance_estimate, d.jacobian_inverse.T @ TAU_EXT, atol=0.02)
+    q_tilde = sim.data.qpos[:6] - HOME
+    np.testing.assert_allclose(d.basis.T @ (NULL_STIFFNESS * q_tilde), d.basis.T @ TAU_EXT, atol=0.01)
+
+
+def test_non_finite_state_holds_the_last_torque_and_freezes_the_observer(arm) -> None:
+    law = make_law(arm, "observer")
+    controller = ArmNullSpaceController(arm, law, HOME)
+    sim = ArmSim(build_arm_model(None), HOME)
+    reference = PointReference(sim.tool_tip_pose().translation + 0.01, np.zeros(3), np.zeros(3))
+    for _ in range(5):
+        first = controller.step(sim.state(), reference)
+    estimate = law.disturbance_estimate.copy()
+    state = sim.state()
+    bad = type(state)(np.full(6, math.nan), state.velocity, state.wrench_ext_tool)
+    held = controller.step(bad, reference)
+    assert held.fault is Fault.INVALID_MEASUREMENT
+    np.testing.assert_array_equal(held.torque, first.torque)
+    np.testing.assert_array_equal(law.disturbance_estimate, estimate)
+    assert law.diagnostics.invalid_measurements == 1
+
+
+def test_torques_stay_within_the_limits_far_from_the_reference(arm) -> None:
+    """A reference 1 m away asks for far more than the motors have: clipped and flagged."""
+    controller = ArmNullSpaceController(arm, make_law(arm, "observer"), HOME)
+    sim = ArmSim(build_arm_model(None), HOME)
+    command = controller.step(sim.state(), PointReference(sim.tool_tip_pose().translation + 1.0, np.zeros(3), np.zeros(3)))
+    assert Limited.TORQUE in command.limited
+    assert np.all(np.abs(command.torque) <= arm.torque_limits)
+
+
+def test_observer_estimate_is_bounded(arm) -> None:
+    observer = DisturbanceObserver(1e6, np.full(6, 3.0), period=PERIOD)
+    for _ in range(100):
+        observer.update(np.ones((6, 3)), np.full(3, 10.0))
+    np.testing.assert_array_equal(observer.estimate, np.full(6, 3.0))
+
+
+def test_gains_are_validated(arm) -> None:
+    with pytest.raises(GainError, match="K_v"):
+        make_law(arm, "no-observer", null_damping=-1.0)
+    with pytest.raises(GainError, match="stiffness"):
+        make_law(arm, "no-observer", stiffness=np.array((1.0, -1.0, 1.0)))
+    with pytest.raises(ShapeError):
+        make_law(arm, "no-observer", stiffness=1000.0)
+    with pytest.raises(GainError):
+        DisturbanceObserver(np.diag((1.0, 1.0, 1.0, 1.0, 1.0, 0.0)), arm.torque_limits, period=PERIOD)
+    law = make_law(arm, "no-observer")
+    with pytest.raises(ShapeError):
+        law.step(type("S", (), {"position_world": np.zeros(2), "velocity_world": np.zeros(2)})(), JointState(HOME, np.zeros(6)), None, None)
