@@ -60,9 +60,9 @@ class DisturbanceObserver:
         self.estimate = np.zeros(bound.shape[0])
         """τ̂_ext [N·m], joint space."""
 
-    def update(self, jacobian_inverse: np.ndarray, sliding_error: np.ndarray) -> None:
-        """One step of eq. (30) with this tick's J# and z."""
-        self.estimate = np.clip(self.estimate + self.period * self.rate.dot(jacobian_inverse.dot(sliding_error)), -self.bound, self.bound)
+    def update(self, sliding_joint: np.ndarray) -> None:
+        """One step of eq. (30) with this tick's J# z."""
+        self.estimate = np.minimum(np.maximum(self.estimate + self.period * self.rate.dot(sliding_joint), -self.bound), self.bound)
 
     def reset(self) -> None:
         self.estimate = np.zeros_like(self.estimate)
@@ -135,26 +135,33 @@ class MultiPriorityImpedance(_NullSpaceLaw):
         return np.zeros_like(self.posture) if self.observer is None else self.observer.estimate
 
     def step(self, task: PointState, joints: JointState, reference: PointReference, dynamics: DecoupledDynamics) -> TorqueCommand:
-        """One tick: task state x, ẋ (task frame), joint state, reference x_r(t), decomposition."""
+        """One tick: task state x, ẋ (task frame), joint state, reference x_r(t), decomposition.
+
+        Eq. (28)–(29) and (32)–(33) as the accelerations of the extended coordinates:
+        α_x = ẍ_s − Ξ_x⁻¹(B + η_xx)z − Ξ_x⁻¹J#ᵀτ̂ − J̇q̇,
+        α_ϑ = −Ξ_ϑ⁻¹((K_v + η_ϑϑ)ϑ + ZᵀK_φq̃) − Ż#q̇, then τ = JᵀΞ_xα_x + MZα_ϑ + c + g.
+        """
         if not self._usable(task, joints):
             return self._output.hold(Fault.INVALID_MEASUREMENT)
         d = dynamics
         error = task.position_world - reference.position_world  # e = x − x_r, eq. (26)
         error_rate = task.velocity_world - reference.velocity_world
         sliding = error_rate + self._sliding_gain.dot(error)  # z = ẋ − ẋ_s, ẋ_s = ẋ_r − K_a e
-        accel_sliding = reference.accel_world - self._sliding_gain.dot(error_rate)  # ẍ_s
-        task_force = d.task_inertia.dot(accel_sliding) - (self.damping + d.task_coriolis).dot(sliding) + d.task_bias + d.task_gravity  # eq. (29)
-        if self.observer is not None:
-            task_force = task_force - d.jacobian_inverse.T.dot(self.observer.estimate)
-        null_force = (  # eq. (33) with ϑ_d = 0
-            -(self.null_damping + d.null_coriolis).dot(d.null_velocity)
-            - d.basis.T.dot(self.null_stiffness.dot(joints.position - self.posture))
-            + d.null_bias
-            + d.null_gravity
+        sliding_joint = d.jacobian_inverse_times(sliding)  # J# z (also the observer's input)
+        task_accel = (
+            reference.accel_world
+            - self._sliding_gain.dot(error_rate)  # ẍ_s
+            - d.task_inverse_inertia_times(self.damping.dot(sliding))
+            - d.task_coriolis_accel(sliding_joint)
+            - d.task_bias_accel
         )
-        command = self._output.finish(d.torque(task_force, null_force), joints.velocity)
+        if self.observer is not None:
+            task_accel = task_accel - d.minv_jt.T.dot(self.observer.estimate)  # Ξ_x⁻¹J#ᵀτ̂ = JM⁻¹τ̂
+        null_feedback = self.null_damping.dot(d.null_velocity) + d.basis.T.dot(self.null_stiffness.dot(joints.position - self.posture))
+        null_accel = -d.null_inertia_solve(null_feedback + d.null_velocity_terms)
+        command = self._output.finish(d.torque(task_accel, null_accel), joints.velocity)
         if self.observer is not None and command.fault is Fault.NONE:
-            self.observer.update(d.jacobian_inverse, sliding)
+            self.observer.update(sliding_joint)
         return command
 
 
@@ -163,8 +170,9 @@ class ProjectedNullSpaceImpedance(_NullSpaceLaw):
     space PD with full dynamics compensation, and a joint-space posture torque through the
     dynamically consistent projector N = I − JᵀJ#ᵀ = Z#ᵀZᵀ; no disturbance observer.
 
-    τ = Jᵀ(Ξ_x ẍ_r − B ė − K e + η_x + g_x) + N(g − K_φ q̃ − D q̇); the gravity share uses
-    Jᵀg_x + Z#ᵀg_ϑ = g, so τ = JᵀF_x + Z#ᵀ(Zᵀ(−K_φ q̃ − D q̇) + g_ϑ).
+    τ = Jᵀ(Ξ_x ẍ_r − B ė − K e + η_x + g_x) + N(c + g − K_φ q̃ − D q̇): the joint bias and gravity
+    are compensated in full, as in the law it is compared with, so the two differ by the observer
+    and by how the null space is damped (all of q̇ through N here, ϑ alone there).
 
     Args: as :class:`MultiPriorityImpedance`, with ``null_damping`` D acting on q̇ (n × n).
     """
@@ -177,14 +185,15 @@ class ProjectedNullSpaceImpedance(_NullSpaceLaw):
         check_symmetric_definite("joint damping D", self.joint_damping, definite=True)
 
     def step(self, task: PointState, joints: JointState, reference: PointReference, dynamics: DecoupledDynamics) -> TorqueCommand:
-        """One tick (arguments as :meth:`MultiPriorityImpedance.step`)."""
+        """One tick (arguments as :meth:`MultiPriorityImpedance.step`): in extended accelerations,
+        α_x = ẍ_r − Ξ_x⁻¹(B ė + K e) − J̇q̇ and α_ϑ = Ξ_ϑ⁻¹Zᵀτ₀, τ₀ = −K_φ q̃ − D q̇ (MZ α_ϑ = Nτ₀)."""
         if not self._usable(task, joints):
             return self._output.hold(Fault.INVALID_MEASUREMENT)
         d = dynamics
         error = task.position_world - reference.position_world
         error_rate = task.velocity_world - reference.velocity_world
-        task_force = (
-            d.task_inertia.dot(reference.accel_world) - self.damping.dot(error_rate) - self.stiffness.dot(error) + d.task_bias + d.task_gravity
+        task_accel = (
+            reference.accel_world - d.task_inverse_inertia_times(self.damping.dot(error_rate) + self.stiffness.dot(error)) - d.task_bias_accel
         )
         posture_torque = -self.null_stiffness.dot(joints.position - self.posture) - self.joint_damping.dot(joints.velocity)
-        return self._output.finish(d.torque(task_force, d.basis.T.dot(posture_torque) + d.null_gravity), joints.velocity)
+        return self._output.finish(d.torque(task_accel, d.null_inertia_solve(d.basis.T.dot(posture_torque))), joints.velocity)

@@ -11,29 +11,37 @@ M q̈ + c + g = τ + τ_ext splits into two dynamically decoupled subsystems:
 * each subsystem's dynamics (eq. (25)), with F_x = J#ᵀτ, F_ϑ = Zᵀτ and τ = JᵀF_x + Z#ᵀF_ϑ:
   F_x = Ξ_x ẍ + η_x + g_x − J#ᵀτ_ext,   F_ϑ = Ξ_ϑ ϑ̇ + η_ϑ + g_ϑ − Zᵀτ_ext.
 
-The velocity terms are written from the exact identities J#ᵀMq̈ = Ξ_x(ẍ − J̇q̇) and
+The velocity terms follow from the exact identities J#ᵀMq̈ = Ξ_x(ẍ − J̇q̇) and
 ZᵀMq̈ = Ξ_ϑ(ϑ̇ − Ż#q̇): η_x = J#ᵀc − Ξ_x J̇q̇ and η_ϑ = Zᵀc − Ξ_ϑŻ#q̇, where
-Ξ_ϑŻ#q̇ = (ŻᵀM + ZᵀṀ)q̇ − Ξ̇_ϑϑ and Ṁ = C + Cᵀ. The Coriolis *matrices* the laws multiply
-errors by (eq. (22)) are η_xx = (J#ᵀC − Ξ_x J̇)J# and η_ϑϑ = (ZᵀC − Ξ_ϑŻ#)Z = ZᵀCZ + ZᵀMŻ;
-they make Ξ̇_x − 2η_xx and Ξ̇_ϑ − 2η_ϑϑ skew-symmetric (the property seed 004's proof uses;
-tested). The seed swaps the labels η_21/η_22 of eq. (22); here each matrix is named by the
-velocity it multiplies.
+Ξ_ϑŻ#q̇ = (ŻᵀM + ZᵀṀ)w − ZᵀMŻϑ with w = q̇ − Zϑ = J#ẋ and Ṁ = C + Cᵀ. The Coriolis
+*matrices* the laws multiply errors by (eq. (22)) are η_xx = (J#ᵀC − Ξ_x J̇)J# and
+η_ϑϑ = (ZᵀC − Ξ_ϑŻ#)Z = ZᵀCZ + ZᵀMŻ; they make Ξ̇_x − 2η_xx and Ξ̇_ϑ − 2η_ϑϑ skew-symmetric
+(the property seed 004's proof uses; tested). The seed swaps the labels η_21/η_22 of eq. (22);
+here each matrix is named by the velocity it multiplies.
+
+Per tick, :meth:`DecoupledDynamics.update` computes only factors and vectors (Cholesky factors
+of M, JM⁻¹Jᵀ and ZᵀMZ, M⁻¹Jᵀ, Z, Ż, ϑ), and a law states what it wants as the two
+accelerations α_x = ẍ − J̇q̇ and α_ϑ = ϑ̇ − Ż#q̇ of the extended coordinates;
+:meth:`DecoupledDynamics.torque` then returns τ = JᵀΞ_xα_x + MZα_ϑ + c + g, which is eq. (25)
+solved for τ (F_x = Ξ_xα_x + J#ᵀ(c + g), F_ϑ = Ξ_ϑα_ϑ + Zᵀ(c + g)). The matrices of eq. (20)–(25)
+are properties, computed on demand (tests, inspection).
 
 Choice of Z (continuity): Z(q) = P[−J_a⁻¹J_b; I_r] (the minimal null-space basis of seed 004's
 ref. [19]), with the split of the joints into m "independent" columns a and r "redundant" columns
 b fixed once, where J_a is best conditioned at the start. Z is then a smooth function of q alone:
 no SVD, no sign or basis flips along a trajectory, and ϑ is simply the redundant joints' share of
-q̇. It is defined while J_a stays regular; :attr:`NullSpaceBasis.condition` reports cond(J_a)
-every update and :class:`DecoupledDynamics` refuses a split whose J_a has become singular.
+q̇. It is defined while J_a stays regular; where J_a nears a singularity the entries of J_a⁻¹J_b
+grow without bound, so a basis with ‖Z‖_F above ``basis_limit`` is refused
+(``ConfigurationError``).
 """
 
 from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg.blas as blas
 import scipy.linalg.lapack as lapack
 
 from interaction.errors import ConfigurationError, ShapeError
@@ -45,22 +53,23 @@ class NullSpaceBasis:
     Args:
         independent: the m joint indices a whose Jacobian columns J_a are inverted.
         joints: n.
-        condition_limit: cond(J_a) above which the basis is refused (``ConfigurationError``).
+        basis_limit: ‖Z‖_F above which the basis is refused (J_a near singular).
     """
 
-    def __init__(self, independent: tuple[int, ...], joints: int, *, condition_limit: float = 1e6) -> None:
+    def __init__(self, independent: tuple[int, ...], joints: int, *, basis_limit: float = 1e3) -> None:
         if len(set(independent)) != len(independent) or not all(0 <= i < joints for i in independent) or not 0 < len(independent) < joints:
             raise ConfigurationError(f"independent joints must be 1..{joints - 1} distinct indices below {joints}, got {independent}")
         self.independent = tuple(int(i) for i in independent)
         self.redundant = tuple(i for i in range(joints) if i not in self.independent)
         self.joints = joints
-        self.condition_limit = float(condition_limit)
-        self.condition = math.nan
-        """cond(J_a) at the last update (1-norm estimate from the LU factors)."""
-        self._a = np.array(self.independent)
-        self._b = np.array(self.redundant)
-        self._basis = np.zeros((joints, len(self.redundant)))
-        self._basis[self._b, np.arange(len(self.redundant))] = 1.0
+        self.basis_limit = float(basis_limit)
+        self._limit_sq = self.basis_limit**2
+        m = len(self.independent)
+        contiguous = self.independent == tuple(range(m))
+        self._a = slice(0, m) if contiguous else np.array(self.independent)
+        self._b = slice(m, joints) if contiguous else np.array(self.redundant)
+        self._identity = np.zeros((joints, joints - m))
+        self._identity[self._b] = np.eye(joints - m)
 
     @classmethod
     def best_conditioned(cls, jacobian: np.ndarray, **options: float) -> "NullSpaceBasis":
@@ -74,21 +83,16 @@ class NullSpaceBasis:
         """r = n − m."""
         return len(self.redundant)
 
-    def basis(self, jacobian: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def basis(self, jacobian: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
         """Z (n × r) with JZ = 0, and the LU factors of J_a (for :meth:`rate`)."""
         if jacobian.shape != (len(self.independent), self.joints):
             raise ShapeError(f"the Jacobian must be ({len(self.independent)}, {self.joints}), got {jacobian.shape}")
         lu, pivots, info = lapack.dgetrf(jacobian[:, self._a])
-        if info == 0:
-            anorm = np.abs(jacobian[:, self._a]).sum(axis=0).max()
-            rcond, _ = lapack.dgecon(lu, anorm, norm="1")
-            self.condition = 1.0 / rcond if rcond > 0 else math.inf
-        else:
-            self.condition = math.inf
-        if not self.condition < self.condition_limit:
-            raise ConfigurationError(f"J_a (joints {self.independent}) is singular here (cond {self.condition:.3g}); choose another split")
         solved, _ = lapack.dgetrs(lu, pivots, jacobian[:, self._b])
-        basis = self._basis.copy()
+        size = solved.ravel().dot(solved.ravel())
+        if info != 0 or not size < self._limit_sq:
+            raise ConfigurationError(f"J_a (joints {self.independent}) is singular here (‖J_a⁻¹J_b‖_F = {math.sqrt(size):.3g}); choose another split")
+        basis = self._identity.copy()
         basis[self._a] = -solved
         return basis, (lu, pivots)
 
@@ -100,101 +104,128 @@ class NullSpaceBasis:
         return rate
 
 
-@dataclass(frozen=True, slots=True)
 class DecoupledDynamics:
-    """Seed 004 eq. (20)–(25) at one (q, q̇): the two subsystems and the maps between them.
+    """Seed 004 eq. (20)–(25) at one (q, q̇), refreshed in place by :meth:`update`.
 
     Task quantities in the task's frame (world axes for a position task), null-space ones in ϑ
-    coordinates (rad/s of the redundant joints, for the basis of :class:`NullSpaceBasis`).
+    coordinates (rad/s of the redundant joints for :class:`NullSpaceBasis`). Attributes set by
+    :meth:`update` (arrays are replaced every update, never written into):
 
     Attributes:
-        jacobian: J (m × n).
-        jacobian_inverse: J# = M⁻¹JᵀΞ_x (n × m), eq. (23).
-        basis: Z (n × r), JZ = 0.
-        basis_inverse: Z# = Ξ_ϑ⁻¹ZᵀM (r × n), eq. (23).
-        task_inertia: Ξ_x = (JM⁻¹Jᵀ)⁻¹, eq. (24).
-        task_coriolis: η_xx = (J#ᵀC − Ξ_x J̇)J#, the matrix the task law multiplies z by.
-        task_bias: η_x = J#ᵀc − Ξ_x J̇q̇, the velocity-dependent task force.
-        task_gravity: g_x = J#ᵀg.
-        null_inertia: Ξ_ϑ = ZᵀMZ, eq. (24).
-        null_coriolis: η_ϑϑ = ZᵀCZ + ZᵀMŻ.
-        null_bias: η_ϑ = Zᵀc − Ξ_ϑŻ#q̇.
-        null_gravity: g_ϑ = Zᵀg.
+        jacobian, jacobian_rate: J, J̇ (m × n).
+        basis, basis_rate: Z, Ż (n × r).
+        minv_jt: M⁻¹Jᵀ (n × m).
+        nonlinear_torque: c + g (every joint torque but M q̈).
         null_velocity: ϑ = Z#q̇, eq. (5).
+        task_share_velocity: w = q̇ − Zϑ = J#ẋ.
+        task_bias_accel: J̇q̇.
+        null_velocity_terms: η_ϑϑϑ + Ξ_ϑŻ#q̇ = Zᵀ(Cq̇ + Cᵀw) + ŻᵀMw (what a law with ϑ_d = 0
+            cancels; module docstring).
     """
 
-    jacobian: np.ndarray
-    jacobian_inverse: np.ndarray
-    basis: np.ndarray
-    basis_inverse: np.ndarray
-    task_inertia: np.ndarray
-    task_coriolis: np.ndarray
-    task_bias: np.ndarray
-    task_gravity: np.ndarray
-    null_inertia: np.ndarray
-    null_coriolis: np.ndarray
-    null_bias: np.ndarray
-    null_gravity: np.ndarray
-    null_velocity: np.ndarray
+    def __init__(self, null_basis: NullSpaceBasis) -> None:
+        self.null_basis = null_basis
 
-    @classmethod
-    def compute(
-        cls,
-        mass_matrix: np.ndarray,
+    def update(
+        self,
+        mass_upper: np.ndarray,
         coriolis_matrix: np.ndarray,
         bias_torque: np.ndarray,
         gravity_torque: np.ndarray,
         jacobian: np.ndarray,
         jacobian_rate: np.ndarray,
         velocity: np.ndarray,
-        null_basis: NullSpaceBasis,
     ) -> "DecoupledDynamics":
-        """Decompose M q̈ + c + g = τ + τ_ext for the task J.
+        """Decompose M q̈ + c + g = τ + τ_ext for the task J at (q, q̇); returns self.
 
         Args:
-            mass_matrix: M(q), full and symmetric.
+            mass_upper: M(q); only its upper triangle is read (Pinocchio's ``crba`` fills that).
             coriolis_matrix: C(q, q̇) with Ṁ = C + Cᵀ (Pinocchio's ``computeCoriolisMatrix``).
             bias_torque: c, every velocity-dependent joint torque (C q̇ plus joint damping).
             gravity_torque: g(q).
             jacobian, jacobian_rate: J and J̇ of the task (m × n).
             velocity: q̇.
-            null_basis: the split that builds Z from J.
         """
-        cholesky, info = lapack.dpotrf(mass_matrix, lower=0)
+        cholesky, info = lapack.dpotrf(mass_upper, lower=0)
         if info != 0:
             raise ConfigurationError("the mass matrix is not positive definite")
-        minv_jt, _ = lapack.dpotrs(cholesky, jacobian.T, lower=0)  # M⁻¹Jᵀ
-        task_inertia = _spd_inverse(jacobian.dot(minv_jt), "J M⁻¹ Jᵀ (the task is singular here)")
-        j_inverse = minv_jt.dot(task_inertia)  # J#
-        basis, factors = null_basis.basis(jacobian)
-        basis_rate = null_basis.rate(basis, jacobian_rate, factors)
-        m_basis = mass_matrix.dot(basis)  # MZ
-        null_inertia = basis.T.dot(m_basis)
-        null_inertia_inverse = _spd_inverse(null_inertia, "ZᵀMZ")
-        basis_inverse = null_inertia_inverse.dot(m_basis.T)  # Z#
-        null_velocity = basis_inverse.dot(velocity)
-        mass_rate = coriolis_matrix + coriolis_matrix.T  # Ṁ = C + Cᵀ
-        coupling = m_basis.T.dot(basis_rate)  # ZᵀMŻ
-        null_inertia_rate = coupling + coupling.T + basis.T.dot(mass_rate).dot(basis)  # Ξ̇_ϑ
-        null_basis_inverse_rate = (
-            basis_rate.T.dot(mass_matrix.dot(velocity)) + basis.T.dot(mass_rate.dot(velocity)) - null_inertia_rate.dot(null_velocity)
+        minv_jt, _ = lapack.dpotrs(cholesky, jacobian.T, lower=0)
+        task_cholesky, info = lapack.dpotrf(jacobian.dot(minv_jt), lower=0)
+        if info != 0:
+            raise ConfigurationError("J M⁻¹ Jᵀ is not positive definite (the task is singular here)")
+        basis, factors = self.null_basis.basis(jacobian)
+        basis_rate = self.null_basis.rate(basis, jacobian_rate, factors)
+        m_basis = blas.dsymm(1.0, mass_upper, basis)  # MZ
+        null_cholesky, info = lapack.dpotrf(basis.T.dot(m_basis), lower=0)
+        if info != 0:
+            raise ConfigurationError("ZᵀMZ is not positive definite")
+        null_velocity, _ = lapack.dpotrs(null_cholesky, m_basis.T.dot(velocity), lower=0)
+        task_share = velocity - basis.dot(null_velocity)
+        self.mass_upper, self.coriolis_matrix, self.bias_torque, self.gravity_torque = mass_upper, coriolis_matrix, bias_torque, gravity_torque
+        self.jacobian, self.jacobian_rate, self.velocity = jacobian, jacobian_rate, velocity
+        self.minv_jt, self.basis, self.basis_rate, self.m_basis = minv_jt, basis, basis_rate, m_basis
+        self._task_cholesky, self._null_cholesky = task_cholesky, null_cholesky
+        self.nonlinear_torque = bias_torque + gravity_torque
+        self.null_velocity = null_velocity
+        self.task_share_velocity = task_share
+        self.task_bias_accel = jacobian_rate.dot(velocity)
+        self.null_velocity_terms = basis.T.dot(coriolis_matrix.dot(velocity) + coriolis_matrix.T.dot(task_share)) + basis_rate.T.dot(
+            blas.dsymv(1.0, mass_upper, task_share)
         )
-        task_rate = task_inertia.dot(jacobian_rate)  # Ξ_x J̇
-        return cls(
-            jacobian=jacobian,
-            jacobian_inverse=j_inverse,
-            basis=basis,
-            basis_inverse=basis_inverse,
-            task_inertia=task_inertia,
-            task_coriolis=(j_inverse.T.dot(coriolis_matrix) - task_rate).dot(j_inverse),
-            task_bias=j_inverse.T.dot(bias_torque) - task_rate.dot(velocity),
-            task_gravity=j_inverse.T.dot(gravity_torque),
-            null_inertia=null_inertia,
-            null_coriolis=basis.T.dot(coriolis_matrix).dot(basis) + coupling,
-            null_bias=basis.T.dot(bias_torque) - null_basis_inverse_rate,
-            null_gravity=basis.T.dot(gravity_torque),
-            null_velocity=null_velocity,
-        )
+        return self
+
+    # -- what the laws use per tick ------------------------------------------------------------
+
+    def task_inertia_times(self, vector: np.ndarray) -> np.ndarray:
+        """Ξ_x v (by the Cholesky factor of Ξ_x⁻¹ = JM⁻¹Jᵀ)."""
+        return lapack.dpotrs(self._task_cholesky, vector, lower=0)[0]
+
+    def null_inertia_solve(self, vector: np.ndarray) -> np.ndarray:
+        """Ξ_ϑ⁻¹ v."""
+        return lapack.dpotrs(self._null_cholesky, vector, lower=0)[0]
+
+    def task_inverse_inertia_times(self, vector: np.ndarray) -> np.ndarray:
+        """Ξ_x⁻¹ v = J M⁻¹ Jᵀ v."""
+        return self.jacobian.dot(self.minv_jt.dot(vector))
+
+    def jacobian_inverse_times(self, vector: np.ndarray) -> np.ndarray:
+        """J# v = M⁻¹JᵀΞ_x v."""
+        return self.minv_jt.dot(self.task_inertia_times(vector))
+
+    def task_coriolis_accel(self, joint_velocity: np.ndarray) -> np.ndarray:
+        """Ξ_x⁻¹ η_xx z for ``joint_velocity`` = J# z: J M⁻¹ C J# z − J̇ J# z."""
+        return self.minv_jt.T.dot(self.coriolis_matrix.dot(joint_velocity)) - self.jacobian_rate.dot(joint_velocity)
+
+    def torque(self, task_accel: np.ndarray, null_accel: np.ndarray) -> np.ndarray:
+        """τ = JᵀΞ_x α_x + MZ α_ϑ + c + g for α_x = ẍ − J̇q̇, α_ϑ = ϑ̇ − Ż#q̇ (eq. (25) solved for τ)."""
+        return self.jacobian.T.dot(self.task_inertia_times(task_accel)) + self.m_basis.dot(null_accel) + self.nonlinear_torque
+
+    # -- the matrices of eq. (20)–(25), on demand -----------------------------------------------
+
+    @property
+    def mass_matrix(self) -> np.ndarray:
+        upper = np.triu(self.mass_upper)
+        return upper + np.triu(upper, 1).T
+
+    @property
+    def task_inertia(self) -> np.ndarray:
+        """Ξ_x = (JM⁻¹Jᵀ)⁻¹, eq. (24)."""
+        return self.task_inertia_times(np.eye(self.jacobian.shape[0]))
+
+    @property
+    def null_inertia(self) -> np.ndarray:
+        """Ξ_ϑ = ZᵀMZ, eq. (24)."""
+        return self.basis.T.dot(self.m_basis)
+
+    @property
+    def jacobian_inverse(self) -> np.ndarray:
+        """J# = M⁻¹JᵀΞ_x (n × m), eq. (23)."""
+        return self.minv_jt.dot(self.task_inertia)
+
+    @property
+    def basis_inverse(self) -> np.ndarray:
+        """Z# = Ξ_ϑ⁻¹ZᵀM (r × n), eq. (23)."""
+        return self.null_inertia_solve(self.m_basis.T)
 
     @property
     def extended_jacobian(self) -> np.ndarray:
@@ -206,14 +237,37 @@ class DecoupledDynamics:
         """J_e# = [J#, Z] (n × n), with J_e# J_e = I (seed 004 §3.2)."""
         return np.hstack((self.jacobian_inverse, self.basis))
 
-    def torque(self, task_force: np.ndarray, null_force: np.ndarray) -> np.ndarray:
-        """τ = JᵀF_x + Z#ᵀF_ϑ, the inverse of [F_x; F_ϑ] = J_e^{#T}τ (eq. (25), (35))."""
-        return self.jacobian.T.dot(task_force) + self.basis_inverse.T.dot(null_force)
+    @property
+    def task_coriolis(self) -> np.ndarray:
+        """η_xx = (J#ᵀC − Ξ_x J̇)J#."""
+        j_inverse = self.jacobian_inverse
+        return (j_inverse.T.dot(self.coriolis_matrix) - self.task_inertia.dot(self.jacobian_rate)).dot(j_inverse)
 
+    @property
+    def null_coriolis(self) -> np.ndarray:
+        """η_ϑϑ = ZᵀCZ + ZᵀMŻ."""
+        return self.basis.T.dot(self.coriolis_matrix).dot(self.basis) + self.m_basis.T.dot(self.basis_rate)
 
-def _spd_inverse(matrix: np.ndarray, what: str) -> np.ndarray:
-    cholesky, info = lapack.dpotrf(matrix, lower=0)
-    if info != 0:
-        raise ConfigurationError(f"{what}: not positive definite")
-    inverse, _ = lapack.dpotri(cholesky, lower=0)
-    return np.triu(inverse) + np.triu(inverse, 1).T
+    @property
+    def task_bias(self) -> np.ndarray:
+        """η_x = J#ᵀc − Ξ_x J̇q̇."""
+        return self.jacobian_inverse.T.dot(self.bias_torque) - self.task_inertia.dot(self.task_bias_accel)
+
+    @property
+    def null_bias(self) -> np.ndarray:
+        """η_ϑ = Zᵀc − Ξ_ϑŻ#q̇, with Ξ_ϑŻ#q̇ = (ŻᵀM + ZᵀṀ)w − ZᵀMŻϑ."""
+        mass, mass_rate, w = self.mass_matrix, self.coriolis_matrix + self.coriolis_matrix.T, self.task_share_velocity
+        basis_inverse_rate_term = (
+            self.basis_rate.T.dot(mass.dot(w)) + self.basis.T.dot(mass_rate.dot(w)) - self.m_basis.T.dot(self.basis_rate.dot(self.null_velocity))
+        )
+        return self.basis.T.dot(self.bias_torque) - basis_inverse_rate_term
+
+    @property
+    def task_gravity(self) -> np.ndarray:
+        """g_x = J#ᵀg."""
+        return self.jacobian_inverse.T.dot(self.gravity_torque)
+
+    @property
+    def null_gravity(self) -> np.ndarray:
+        """g_ϑ = Zᵀg."""
+        return self.basis.T.dot(self.gravity_torque)

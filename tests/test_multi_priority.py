@@ -81,6 +81,45 @@ def test_observer_removes_the_task_error_and_estimates_the_push(arm) -> None:
     np.testing.assert_allclose(d.basis.T @ (NULL_STIFFNESS * q_tilde), d.basis.T @ TAU_EXT, atol=0.01)
 
 
+@pytest.mark.parametrize("kind", ["observer", "conventional"])
+def test_torque_is_the_printed_law_in_matrix_form(arm, rng, kind) -> None:
+    """The laws' torques (evaluated as extended accelerations) equal eq. (35)–(36) written with
+    the matrices of eq. (22)–(25) (the comparison: eq. of [47] with N = I − JᵀJ#ᵀ), at random
+    states, references and observer estimates, to 1e-9 N·m."""
+    unlimited = TorqueLimits(np.full(6, np.inf))
+    for _ in range(10):
+        law = make_law(arm, kind, torque_limits=unlimited, null_damping=0.4 if kind == "observer" else 2.0)
+        q, dq = HOME + rng.uniform(-0.5, 0.5, 6), rng.normal(0.0, 1.0, 6)
+        controller = ArmNullSpaceController(arm, law, HOME)
+        d = controller.null_space.update(q, dq)
+        task = controller.null_space.task_state()
+        reference = PointReference(task.position_world + rng.normal(0, 0.01, 3), rng.normal(0, 0.1, 3), rng.normal(0, 1.0, 3))
+        e, e_rate = task.position_world - reference.position_world, task.velocity_world - reference.velocity_world
+        j, j_inv, z_inv, basis = d.jacobian, d.jacobian_inverse, d.basis_inverse, d.basis
+        q_tilde = q - HOME
+        if kind == "observer":
+            law.observer.estimate = rng.normal(0.0, 3.0, 6)
+            k_a = np.eye(3) * STIFFNESS / DAMPING
+            z = e_rate + k_a @ e
+            x_s_accel = reference.accel_world - k_a @ e_rate
+            task_force = (
+                d.task_inertia @ x_s_accel
+                - (DAMPING * np.eye(3) + d.task_coriolis) @ z
+                + d.task_bias
+                + d.task_gravity
+                - j_inv.T @ law.observer.estimate
+            )
+            theta = z_inv @ dq
+            null_force = -(0.4 * np.eye(3) + d.null_coriolis) @ theta - basis.T @ (NULL_STIFFNESS * q_tilde) + d.null_bias + d.null_gravity
+            expected = j.T @ task_force + z_inv.T @ null_force
+        else:
+            task_force = d.task_inertia @ reference.accel_world - DAMPING * e_rate - STIFFNESS * e + d.task_bias + d.task_gravity
+            projector = np.eye(6) - j.T @ j_inv.T
+            expected = j.T @ task_force + projector @ (d.bias_torque + d.gravity_torque - NULL_STIFFNESS * q_tilde - 2.0 * dq)
+        command = law.step(task, JointState(q, dq), reference, d)
+        np.testing.assert_allclose(command.torque, expected, atol=1e-9)
+
+
 def test_non_finite_state_holds_the_last_torque_and_freezes_the_observer(arm) -> None:
     law = make_law(arm, "observer")
     controller = ArmNullSpaceController(arm, law, HOME)
@@ -110,7 +149,7 @@ def test_torques_stay_within_the_limits_far_from_the_reference(arm) -> None:
 def test_observer_estimate_is_bounded(arm) -> None:
     observer = DisturbanceObserver(1e6, np.full(6, 3.0), period=PERIOD)
     for _ in range(100):
-        observer.update(np.ones((6, 3)), np.full(3, 10.0))
+        observer.update(np.full(6, 10.0))
     np.testing.assert_array_equal(observer.estimate, np.full(6, 3.0))
 
 

@@ -146,6 +146,6 @@ def test_basis_split_errors() -> None:
 def test_decomposition_refuses_a_mass_matrix_that_is_not_positive_definite() -> None:
     jac = np.hstack((np.eye(3), np.eye(3)))
     with pytest.raises(ConfigurationError, match="positive definite"):
-        DecoupledDynamics.compute(
-            -np.eye(6), np.zeros((6, 6)), np.zeros(6), np.zeros(6), jac, np.zeros((3, 6)), np.zeros(6), NullSpaceBasis((0, 1, 2), 6)
+        DecoupledDynamics(NullSpaceBasis((0, 1, 2), 6)).update(
+            -np.eye(6), np.zeros((6, 6)), np.zeros(6), np.zeros(6), jac, np.zeros((3, 6)), np.zeros(6)
         )

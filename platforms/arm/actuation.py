@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from interaction.errors import ConfigurationError
+from interaction.limits import clip_acted
 from interaction.types import Fault, Limited, TorqueCommand, WrenchCommand
 from platforms.arm.task_space import ArmTaskSpace
 
@@ -85,17 +86,11 @@ class TorqueMap:
         upper = np.minimum(self._upper, previous + self._step)
         limited_torque = np.minimum(np.maximum(torque, lower), upper)
         limited = command.limited
-        if _moved(limited_torque, torque):
+        if clip_acted(limited_torque, torque):
             clipped = np.minimum(np.maximum(torque, self._lower), self._upper)
-            if _moved(clipped, torque):
+            if clip_acted(clipped, torque):
                 limited |= Limited.TORQUE
-            if _moved(limited_torque, clipped):
+            if clip_acted(limited_torque, clipped):
                 limited |= Limited.TORQUE_RATE
         self._previous = limited_torque
         return TorqueCommand(limited_torque, limited, fault)
-
-
-def _moved(a: np.ndarray, b: np.ndarray) -> bool:
-    """True if a clip changed any entry. A clip returns each entry bit for bit or replaces it by
-    a bound, so comparing the bytes is exact, and 5× cheaper than ``(a != b).any()``."""
-    return a.tobytes() != b.tobytes()

@@ -29,29 +29,29 @@ class ArmNullSpace:
         self._data = model.pinocchio.createData()
         self._frame = model.tool_frame_id
         self._damping = model.joint_damping
-        self.update(q0, np.zeros(model.nv), choose_basis=True)
+        pin.computeAllTerms(model.pinocchio, self._data, q0, np.zeros(model.nv))
+        self._weight = -self._data.mass[0] * model.pinocchio.gravity.linear  # g(q) = J_comᵀ (−m g_world)
+        pin.updateFramePlacement(model.pinocchio, self._data, self._frame)
+        jacobian = pin.getFrameJacobian(model.pinocchio, self._data, self._frame, pin.LOCAL_WORLD_ALIGNED)[:3]
+        self.basis = NullSpaceBasis.best_conditioned(jacobian)
+        self.dynamics = DecoupledDynamics(self.basis)
+        self.update(q0, np.zeros(model.nv))
 
-    def update(self, position: np.ndarray, velocity: np.ndarray, *, choose_basis: bool = False) -> DecoupledDynamics:
+    def update(self, position: np.ndarray, velocity: np.ndarray) -> DecoupledDynamics:
         """Compute the decomposition at (q, q̇) (q, q̇ finite: the controller checks first)."""
         model, data, fid = self.model.pinocchio, self._data, self._frame
-        pin.computeAllTerms(model, data, position, velocity)  # M (upper), nle, joint Jacobians
-        upper = np.triu(data.M)
-        mass = upper + np.triu(upper, 1).T
+        pin.computeAllTerms(model, data, position, velocity)  # M (upper), nle, joint Jacobians, J_com
         pin.updateFramePlacement(model, data, fid)
-        coriolis = pin.computeCoriolisMatrix(model, data, position, velocity)
+        coriolis = pin.computeCoriolisMatrix(model, data, position, velocity).copy()
         pin.computeJointJacobiansTimeVariation(model, data, position, velocity)
         jacobian = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
         jacobian_rate = pin.getFrameJacobianTimeVariation(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
-        gravity = pin.computeGeneralizedGravity(model, data, position)
-        self.gravity_torque = gravity.copy()
+        gravity = data.Jcom.T.dot(self._weight)
         self.tool_position = data.oMf[fid].translation.copy()
         self.tool_velocity = jacobian.dot(velocity)
-        if choose_basis:
-            self.basis = NullSpaceBasis.best_conditioned(jacobian)
         bias = data.nle - gravity + self._damping * velocity
-        self.dynamics = DecoupledDynamics.compute(mass, coriolis, bias, gravity, jacobian, jacobian_rate, velocity, self.basis)
-        return self.dynamics
+        return self.dynamics.update(data.M.copy(), coriolis, bias, gravity, jacobian, jacobian_rate, velocity)
 
-    def task_state(self, force_world: np.ndarray | None = None) -> PointState:
-        """x, ẋ of the tool tip (world) at the last update."""
-        return PointState(self.tool_position, self.tool_velocity, np.zeros(3) if force_world is None else force_world)
+    def task_state(self) -> PointState:
+        """x, ẋ of the tool tip (world) at the last update (no force: the laws do not read one)."""
+        return PointState(self.tool_position, self.tool_velocity, np.zeros(3))
