@@ -31,6 +31,7 @@ import numpy as np
 
 from interaction.errors import ConfigurationError, ShapeError
 from interaction.limits import TorqueLimits
+from interaction import redundancy_kernels as kernels
 from interaction.redundancy import DecoupledDynamics
 from interaction.safe_output import SafeOutput
 from interaction.types import Diagnostics, Fault, JointState, PointReference, PointState, TorqueCommand
@@ -128,38 +129,32 @@ class MultiPriorityImpedance(_NullSpaceLaw):
         check_symmetric_definite("null-space damping K_v", self.null_damping, definite=True)
         self._sliding_gain = np.linalg.solve(self.damping, self.stiffness)  # K_a = B⁻¹K
         self.observer = observer
+        self._no_estimate = np.zeros(self.posture.shape[0])
 
     @property
     def disturbance_estimate(self) -> np.ndarray:
         """τ̂_ext [N·m] (zeros without an observer)."""
-        return np.zeros_like(self.posture) if self.observer is None else self.observer.estimate
+        return self._no_estimate if self.observer is None else self.observer.estimate
 
     def step(self, task: PointState, joints: JointState, reference: PointReference, dynamics: DecoupledDynamics) -> TorqueCommand:
         """One tick: task state x, ẋ (task frame), joint state, reference x_r(t), decomposition.
 
-        Eq. (28)–(29) and (32)–(33) as the accelerations of the extended coordinates:
+        Eq. (28)–(29) and (32)–(33) as the accelerations of the extended coordinates (evaluated by
+        :func:`~interaction.redundancy_kernels.multi_priority_torque`):
         α_x = ẍ_s − Ξ_x⁻¹(B + η_xx)z − Ξ_x⁻¹J#ᵀτ̂ − J̇q̇,
         α_ϑ = −Ξ_ϑ⁻¹((K_v + η_ϑϑ)ϑ + ZᵀK_φq̃) − Ż#q̇, then τ = JᵀΞ_xα_x + MZα_ϑ + c + g.
         """
         if not self._usable(task, joints):
             return self._output.hold(Fault.INVALID_MEASUREMENT)
-        d = dynamics
-        error = task.position_world - reference.position_world  # e = x − x_r, eq. (26)
-        error_rate = task.velocity_world - reference.velocity_world
-        sliding = error_rate + self._sliding_gain.dot(error)  # z = ẋ − ẋ_s, ẋ_s = ẋ_r − K_a e
-        sliding_joint = d.jacobian_inverse_times(sliding)  # J# z (also the observer's input)
-        task_accel = (
-            reference.accel_world
-            - self._sliding_gain.dot(error_rate)  # ẍ_s
-            - d.task_inverse_inertia_times(self.damping.dot(sliding))
-            - d.task_coriolis_accel(sliding_joint)
-            - d.task_bias_accel
-        )
-        if self.observer is not None:
-            task_accel = task_accel - d.minv_jt.T.dot(self.observer.estimate)  # Ξ_x⁻¹J#ᵀτ̂ = JM⁻¹τ̂
-        null_feedback = self.null_damping.dot(d.null_velocity) + d.basis.T.dot(self.null_stiffness.dot(joints.position - self.posture))
-        null_accel = -d.null_inertia_solve(null_feedback + d.null_velocity_terms)
-        command = self._output.finish(d.torque(task_accel, null_accel), joints.velocity)
+        d, split = dynamics, dynamics.null_basis
+        torque, sliding_joint, status = kernels.multi_priority_torque(
+            d.mass_upper, d.coriolis_matrix, d.nonlinear_torque, d.jacobian, d.jacobian_rate, joints.position, joints.velocity,
+            split.independent_indices, split.redundant_indices, split.basis_limit_sq,
+            task.position_world, task.velocity_world, reference.position_world, reference.velocity_world, reference.accel_world,
+            self._sliding_gain, self.damping, self.null_damping, self.null_stiffness, self.posture, self.disturbance_estimate,
+        )  # fmt: skip
+        _raise_on(status)
+        command = self._output.finish(torque, joints.velocity)
         if self.observer is not None and command.fault is Fault.NONE:
             self.observer.update(sliding_joint)
         return command
@@ -185,15 +180,21 @@ class ProjectedNullSpaceImpedance(_NullSpaceLaw):
         check_symmetric_definite("joint damping D", self.joint_damping, definite=True)
 
     def step(self, task: PointState, joints: JointState, reference: PointReference, dynamics: DecoupledDynamics) -> TorqueCommand:
-        """One tick (arguments as :meth:`MultiPriorityImpedance.step`): in extended accelerations,
-        α_x = ẍ_r − Ξ_x⁻¹(B ė + K e) − J̇q̇ and α_ϑ = Ξ_ϑ⁻¹Zᵀτ₀, τ₀ = −K_φ q̃ − D q̇ (MZ α_ϑ = Nτ₀)."""
+        """One tick (arguments as :meth:`MultiPriorityImpedance.step`; evaluated by
+        :func:`~interaction.redundancy_kernels.projected_posture_torque`)."""
         if not self._usable(task, joints):
             return self._output.hold(Fault.INVALID_MEASUREMENT)
-        d = dynamics
-        error = task.position_world - reference.position_world
-        error_rate = task.velocity_world - reference.velocity_world
-        task_accel = (
-            reference.accel_world - d.task_inverse_inertia_times(self.damping.dot(error_rate) + self.stiffness.dot(error)) - d.task_bias_accel
-        )
-        posture_torque = -self.null_stiffness.dot(joints.position - self.posture) - self.joint_damping.dot(joints.velocity)
-        return self._output.finish(d.torque(task_accel, d.null_inertia_solve(d.basis.T.dot(posture_torque))), joints.velocity)
+        d, split = dynamics, dynamics.null_basis
+        torque, status = kernels.projected_posture_torque(
+            d.mass_upper, d.nonlinear_torque, d.jacobian, d.jacobian_rate, joints.position, joints.velocity,
+            split.independent_indices, split.redundant_indices, split.basis_limit_sq,
+            task.position_world, task.velocity_world, reference.position_world, reference.velocity_world, reference.accel_world,
+            self.stiffness, self.damping, self.null_stiffness, self.joint_damping, self.posture,
+        )  # fmt: skip
+        _raise_on(status)
+        return self._output.finish(torque, joints.velocity)
+
+
+def _raise_on(status: int) -> None:
+    if status != kernels.OK:
+        raise ConfigurationError(kernels.STATUS_MESSAGES[status])

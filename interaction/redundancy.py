@@ -19,19 +19,18 @@ ZᵀMq̈ = Ξ_ϑ(ϑ̇ − Ż#q̇): η_x = J#ᵀc − Ξ_x J̇q̇ and η_ϑ = Z�
 (the property seed 004's proof uses; tested). The seed swaps the labels η_21/η_22 of eq. (22);
 here each matrix is named by the velocity it multiplies.
 
-Per tick, :meth:`DecoupledDynamics.update` computes only factors and vectors (Cholesky factors
-of M, JM⁻¹Jᵀ and ZᵀMZ, M⁻¹Jᵀ, Z, Ż, ϑ), and a law states what it wants as the two
-accelerations α_x = ẍ − J̇q̇ and α_ϑ = ϑ̇ − Ż#q̇ of the extended coordinates;
-:meth:`DecoupledDynamics.torque` then returns τ = JᵀΞ_xα_x + MZα_ϑ + c + g, which is eq. (25)
-solved for τ (F_x = Ξ_xα_x + J#ᵀ(c + g), F_ϑ = Ξ_ϑα_ϑ + Zᵀ(c + g)). The matrices of eq. (20)–(25)
-are properties, computed on demand (tests, inspection).
+The laws evaluate this per tick in :mod:`interaction.redundancy_kernels` (compiled), as the two
+accelerations α_x = ẍ − J̇q̇ and α_ϑ = ϑ̇ − Ż#q̇ of the extended coordinates realised by
+τ = JᵀΞ_xα_x + MZα_ϑ + c + g (eq. (25) solved for τ: F_x = Ξ_xα_x + J#ᵀ(c + g),
+F_ϑ = Ξ_ϑα_ϑ + Zᵀ(c + g)); :class:`DecoupledDynamics` holds the joint-space terms and gives the
+matrices of eq. (20)–(25) on demand (tests, inspection).
 
 Choice of Z (continuity): Z(q) = P[−J_a⁻¹J_b; I_r] (the minimal null-space basis of seed 004's
 ref. [19]), with the split of the joints into m "independent" columns a and r "redundant" columns
 b fixed once, where J_a is best conditioned at the start. Z is then a smooth function of q alone:
 no SVD, no sign or basis flips along a trajectory, and ϑ is simply the redundant joints' share of
 q̇. It is defined while J_a stays regular; where J_a nears a singularity the entries of J_a⁻¹J_b
-grow without bound, so a basis with ‖Z‖_F above ``basis_limit`` is refused
+grow without bound, so a basis with ‖J_a⁻¹J_b‖_F above ``basis_limit`` is refused
 (``ConfigurationError``).
 """
 
@@ -41,7 +40,6 @@ import itertools
 import math
 
 import numpy as np
-import scipy.linalg.blas as blas
 import scipy.linalg.lapack as lapack
 
 from interaction.errors import ConfigurationError, ShapeError
@@ -53,7 +51,7 @@ class NullSpaceBasis:
     Args:
         independent: the m joint indices a whose Jacobian columns J_a are inverted.
         joints: n.
-        basis_limit: ‖Z‖_F above which the basis is refused (J_a near singular).
+        basis_limit: ‖J_a⁻¹J_b‖_F above which the basis is refused (J_a near singular).
     """
 
     def __init__(self, independent: tuple[int, ...], joints: int, *, basis_limit: float = 1e3) -> None:
@@ -63,13 +61,16 @@ class NullSpaceBasis:
         self.redundant = tuple(i for i in range(joints) if i not in self.independent)
         self.joints = joints
         self.basis_limit = float(basis_limit)
-        self._limit_sq = self.basis_limit**2
+        self.basis_limit_sq = self.basis_limit**2
         m = len(self.independent)
         contiguous = self.independent == tuple(range(m))
         self._a = slice(0, m) if contiguous else np.array(self.independent)
         self._b = slice(m, joints) if contiguous else np.array(self.redundant)
         self._identity = np.zeros((joints, joints - m))
         self._identity[self._b] = np.eye(joints - m)
+        self.independent_indices = np.array(self.independent, dtype=np.int64)
+        self.redundant_indices = np.array(self.redundant, dtype=np.int64)
+        """The split as index arrays (for the compiled kernels)."""
 
     @classmethod
     def best_conditioned(cls, jacobian: np.ndarray, **options: float) -> "NullSpaceBasis":
@@ -90,7 +91,7 @@ class NullSpaceBasis:
         lu, pivots, info = lapack.dgetrf(jacobian[:, self._a])
         solved, _ = lapack.dgetrs(lu, pivots, jacobian[:, self._b])
         size = solved.ravel().dot(solved.ravel())
-        if info != 0 or not size < self._limit_sq:
+        if info != 0 or not size < self.basis_limit_sq:
             raise ConfigurationError(f"J_a (joints {self.independent}) is singular here (‖J_a⁻¹J_b‖_F = {math.sqrt(size):.3g}); choose another split")
         basis = self._identity.copy()
         basis[self._a] = -solved
@@ -105,22 +106,17 @@ class NullSpaceBasis:
 
 
 class DecoupledDynamics:
-    """Seed 004 eq. (20)–(25) at one (q, q̇), refreshed in place by :meth:`update`.
+    """Seed 004 eq. (20)–(25) at one (q, q̇): the joint-space terms, and the decomposition's
+    matrices computed from them on demand.
 
-    Task quantities in the task's frame (world axes for a position task), null-space ones in ϑ
-    coordinates (rad/s of the redundant joints for :class:`NullSpaceBasis`). Attributes set by
-    :meth:`update` (arrays are replaced every update, never written into):
+    :meth:`update` only stores the terms (the laws decompose them per tick in the compiled
+    kernels of :mod:`interaction.redundancy_kernels`); the properties below are the matrices of
+    eq. (20)–(25) in plain numpy, for tests and inspection. Task quantities are in the task's frame
+    (world axes for a position task), null-space ones in ϑ coordinates (rad/s of the redundant
+    joints for :class:`NullSpaceBasis`).
 
-    Attributes:
-        jacobian, jacobian_rate: J, J̇ (m × n).
-        basis, basis_rate: Z, Ż (n × r).
-        minv_jt: M⁻¹Jᵀ (n × m).
-        nonlinear_torque: c + g (every joint torque but M q̈).
-        null_velocity: ϑ = Z#q̇, eq. (5).
-        task_share_velocity: w = q̇ − Zϑ = J#ẋ.
-        task_bias_accel: J̇q̇.
-        null_velocity_terms: η_ϑϑϑ + Ξ_ϑŻ#q̇ = Zᵀ(Cq̇ + Cᵀw) + ŻᵀMw (what a law with ϑ_d = 0
-            cancels; module docstring).
+    Attributes set by :meth:`update`: mass_upper (M, upper triangle read), coriolis_matrix (C),
+    nonlinear_torque (c + g), gravity_torque (g), jacobian (J), jacobian_rate (J̇), velocity (q̇).
     """
 
     def __init__(self, null_basis: NullSpaceBasis) -> None:
@@ -130,77 +126,37 @@ class DecoupledDynamics:
         self,
         mass_upper: np.ndarray,
         coriolis_matrix: np.ndarray,
-        bias_torque: np.ndarray,
+        nonlinear_torque: np.ndarray,
         gravity_torque: np.ndarray,
         jacobian: np.ndarray,
         jacobian_rate: np.ndarray,
         velocity: np.ndarray,
     ) -> "DecoupledDynamics":
-        """Decompose M q̈ + c + g = τ + τ_ext for the task J at (q, q̇); returns self.
+        """Take the terms of M q̈ + c + g = τ + τ_ext and the task J at (q, q̇); returns self.
 
         Args:
             mass_upper: M(q); only its upper triangle is read (Pinocchio's ``crba`` fills that).
             coriolis_matrix: C(q, q̇) with Ṁ = C + Cᵀ (Pinocchio's ``computeCoriolisMatrix``).
-            bias_torque: c, every velocity-dependent joint torque (C q̇ plus joint damping).
+            nonlinear_torque: c + g, every joint torque but M q̈ (c: C q̇ plus joint damping).
             gravity_torque: g(q).
             jacobian, jacobian_rate: J and J̇ of the task (m × n).
             velocity: q̇.
         """
-        cholesky, info = lapack.dpotrf(mass_upper, lower=0)
-        if info != 0:
-            raise ConfigurationError("the mass matrix is not positive definite")
-        minv_jt, _ = lapack.dpotrs(cholesky, jacobian.T, lower=0)
-        task_cholesky, info = lapack.dpotrf(jacobian.dot(minv_jt), lower=0)
-        if info != 0:
-            raise ConfigurationError("J M⁻¹ Jᵀ is not positive definite (the task is singular here)")
-        basis, factors = self.null_basis.basis(jacobian)
-        basis_rate = self.null_basis.rate(basis, jacobian_rate, factors)
-        m_basis = blas.dsymm(1.0, mass_upper, basis)  # MZ
-        null_cholesky, info = lapack.dpotrf(basis.T.dot(m_basis), lower=0)
-        if info != 0:
-            raise ConfigurationError("ZᵀMZ is not positive definite")
-        null_velocity, _ = lapack.dpotrs(null_cholesky, m_basis.T.dot(velocity), lower=0)
-        task_share = velocity - basis.dot(null_velocity)
-        self.mass_upper, self.coriolis_matrix, self.bias_torque, self.gravity_torque = mass_upper, coriolis_matrix, bias_torque, gravity_torque
-        self.jacobian, self.jacobian_rate, self.velocity = jacobian, jacobian_rate, velocity
-        self.minv_jt, self.basis, self.basis_rate, self.m_basis = minv_jt, basis, basis_rate, m_basis
-        self._task_cholesky, self._null_cholesky = task_cholesky, null_cholesky
-        self.nonlinear_torque = bias_torque + gravity_torque
-        self.null_velocity = null_velocity
-        self.task_share_velocity = task_share
-        self.task_bias_accel = jacobian_rate.dot(velocity)
-        self.null_velocity_terms = basis.T.dot(coriolis_matrix.dot(velocity) + coriolis_matrix.T.dot(task_share)) + basis_rate.T.dot(
-            blas.dsymv(1.0, mass_upper, task_share)
+        self.mass_upper, self.coriolis_matrix, self.nonlinear_torque, self.gravity_torque = (
+            mass_upper,
+            coriolis_matrix,
+            nonlinear_torque,
+            gravity_torque,
         )
+        self.jacobian, self.jacobian_rate, self.velocity = jacobian, jacobian_rate, velocity
         return self
 
-    # -- what the laws use per tick ------------------------------------------------------------
-
-    def task_inertia_times(self, vector: np.ndarray) -> np.ndarray:
-        """Ξ_x v (by the Cholesky factor of Ξ_x⁻¹ = JM⁻¹Jᵀ)."""
-        return lapack.dpotrs(self._task_cholesky, vector, lower=0)[0]
-
-    def null_inertia_solve(self, vector: np.ndarray) -> np.ndarray:
-        """Ξ_ϑ⁻¹ v."""
-        return lapack.dpotrs(self._null_cholesky, vector, lower=0)[0]
-
-    def task_inverse_inertia_times(self, vector: np.ndarray) -> np.ndarray:
-        """Ξ_x⁻¹ v = J M⁻¹ Jᵀ v."""
-        return self.jacobian.dot(self.minv_jt.dot(vector))
-
-    def jacobian_inverse_times(self, vector: np.ndarray) -> np.ndarray:
-        """J# v = M⁻¹JᵀΞ_x v."""
-        return self.minv_jt.dot(self.task_inertia_times(vector))
-
-    def task_coriolis_accel(self, joint_velocity: np.ndarray) -> np.ndarray:
-        """Ξ_x⁻¹ η_xx z for ``joint_velocity`` = J# z: J M⁻¹ C J# z − J̇ J# z."""
-        return self.minv_jt.T.dot(self.coriolis_matrix.dot(joint_velocity)) - self.jacobian_rate.dot(joint_velocity)
-
-    def torque(self, task_accel: np.ndarray, null_accel: np.ndarray) -> np.ndarray:
-        """τ = JᵀΞ_x α_x + MZ α_ϑ + c + g for α_x = ẍ − J̇q̇, α_ϑ = ϑ̇ − Ż#q̇ (eq. (25) solved for τ)."""
-        return self.jacobian.T.dot(self.task_inertia_times(task_accel)) + self.m_basis.dot(null_accel) + self.nonlinear_torque
-
     # -- the matrices of eq. (20)–(25), on demand -----------------------------------------------
+
+    @property
+    def bias_torque(self) -> np.ndarray:
+        """c = (c + g) − g."""
+        return self.nonlinear_torque - self.gravity_torque
 
     @property
     def mass_matrix(self) -> np.ndarray:
@@ -208,24 +164,35 @@ class DecoupledDynamics:
         return upper + np.triu(upper, 1).T
 
     @property
+    def basis(self) -> np.ndarray:
+        """Z (n × r), JZ = 0."""
+        return self.null_basis.basis(self.jacobian)[0]
+
+    @property
+    def basis_rate(self) -> np.ndarray:
+        """Ż (n × r)."""
+        basis, factors = self.null_basis.basis(self.jacobian)
+        return self.null_basis.rate(basis, self.jacobian_rate, factors)
+
+    @property
     def task_inertia(self) -> np.ndarray:
         """Ξ_x = (JM⁻¹Jᵀ)⁻¹, eq. (24)."""
-        return self.task_inertia_times(np.eye(self.jacobian.shape[0]))
+        return _spd_inverse(self.jacobian.dot(np.linalg.solve(self.mass_matrix, self.jacobian.T)), "J M⁻¹ Jᵀ")
 
     @property
     def null_inertia(self) -> np.ndarray:
         """Ξ_ϑ = ZᵀMZ, eq. (24)."""
-        return self.basis.T.dot(self.m_basis)
+        return self.basis.T.dot(self.mass_matrix).dot(self.basis)
 
     @property
     def jacobian_inverse(self) -> np.ndarray:
         """J# = M⁻¹JᵀΞ_x (n × m), eq. (23)."""
-        return self.minv_jt.dot(self.task_inertia)
+        return np.linalg.solve(self.mass_matrix, self.jacobian.T).dot(self.task_inertia)
 
     @property
     def basis_inverse(self) -> np.ndarray:
         """Z# = Ξ_ϑ⁻¹ZᵀM (r × n), eq. (23)."""
-        return self.null_inertia_solve(self.m_basis.T)
+        return np.linalg.solve(self.null_inertia, self.basis.T.dot(self.mass_matrix))
 
     @property
     def extended_jacobian(self) -> np.ndarray:
@@ -238,6 +205,11 @@ class DecoupledDynamics:
         return np.hstack((self.jacobian_inverse, self.basis))
 
     @property
+    def null_velocity(self) -> np.ndarray:
+        """ϑ = Z#q̇, eq. (5)."""
+        return self.basis_inverse.dot(self.velocity)
+
+    @property
     def task_coriolis(self) -> np.ndarray:
         """η_xx = (J#ᵀC − Ξ_x J̇)J#."""
         j_inverse = self.jacobian_inverse
@@ -246,21 +218,27 @@ class DecoupledDynamics:
     @property
     def null_coriolis(self) -> np.ndarray:
         """η_ϑϑ = ZᵀCZ + ZᵀMŻ."""
-        return self.basis.T.dot(self.coriolis_matrix).dot(self.basis) + self.m_basis.T.dot(self.basis_rate)
+        basis = self.basis
+        return basis.T.dot(self.coriolis_matrix).dot(basis) + basis.T.dot(self.mass_matrix).dot(self.basis_rate)
 
     @property
     def task_bias(self) -> np.ndarray:
         """η_x = J#ᵀc − Ξ_x J̇q̇."""
-        return self.jacobian_inverse.T.dot(self.bias_torque) - self.task_inertia.dot(self.task_bias_accel)
+        return self.jacobian_inverse.T.dot(self.bias_torque) - self.task_inertia.dot(self.jacobian_rate.dot(self.velocity))
 
     @property
     def null_bias(self) -> np.ndarray:
-        """η_ϑ = Zᵀc − Ξ_ϑŻ#q̇, with Ξ_ϑŻ#q̇ = (ŻᵀM + ZᵀṀ)w − ZᵀMŻϑ."""
-        mass, mass_rate, w = self.mass_matrix, self.coriolis_matrix + self.coriolis_matrix.T, self.task_share_velocity
-        basis_inverse_rate_term = (
-            self.basis_rate.T.dot(mass.dot(w)) + self.basis.T.dot(mass_rate.dot(w)) - self.m_basis.T.dot(self.basis_rate.dot(self.null_velocity))
+        """η_ϑ = Zᵀc − Ξ_ϑŻ#q̇, with Ξ_ϑŻ#q̇ = (ŻᵀM + ZᵀṀ)w − ZᵀMŻϑ, w = q̇ − Zϑ."""
+        mass, mass_rate, basis, basis_rate, theta = (
+            self.mass_matrix,
+            self.coriolis_matrix + self.coriolis_matrix.T,
+            self.basis,
+            self.basis_rate,
+            self.null_velocity,
         )
-        return self.basis.T.dot(self.bias_torque) - basis_inverse_rate_term
+        w = self.velocity - basis.dot(theta)
+        basis_inverse_rate_term = basis_rate.T.dot(mass.dot(w)) + basis.T.dot(mass_rate.dot(w)) - basis.T.dot(mass).dot(basis_rate.dot(theta))
+        return basis.T.dot(self.bias_torque) - basis_inverse_rate_term
 
     @property
     def task_gravity(self) -> np.ndarray:
@@ -271,3 +249,11 @@ class DecoupledDynamics:
     def null_gravity(self) -> np.ndarray:
         """g_ϑ = Zᵀg."""
         return self.basis.T.dot(self.gravity_torque)
+
+
+def _spd_inverse(matrix: np.ndarray, what: str) -> np.ndarray:
+    cholesky, info = lapack.dpotrf(matrix, lower=0)
+    if info != 0:
+        raise ConfigurationError(f"{what}: not positive definite")
+    inverse, _ = lapack.dpotri(cholesky, lower=0)
+    return np.triu(inverse) + np.triu(inverse, 1).T

@@ -8,10 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from interaction.errors import GainError, ShapeError
+from interaction.errors import ConfigurationError, GainError, ShapeError
 from interaction.limits import TorqueLimits
 from interaction.multi_priority import DisturbanceObserver, MultiPriorityImpedance, ProjectedNullSpaceImpedance
-from interaction.types import Fault, JointState, Limited, PointReference
+from interaction.redundancy import DecoupledDynamics, NullSpaceBasis
+from interaction.types import Fault, JointState, Limited, PointReference, PointState
 from platforms.arm.controllers import ArmNullSpaceController
 from platforms.arm.model import HOME, ArmModel
 from sims.arm import ArmSim, build_arm_model
@@ -144,6 +145,26 @@ def test_torques_stay_within_the_limits_far_from_the_reference(arm) -> None:
     command = controller.step(sim.state(), PointReference(sim.tool_tip_pose().translation + 1.0, np.zeros(3), np.zeros(3)))
     assert Limited.TORQUE in command.limited
     assert np.all(np.abs(command.torque) <= arm.torque_limits)
+
+
+@pytest.mark.parametrize("kind", ["observer", "conventional"])
+@pytest.mark.parametrize(
+    "case, message",
+    [("mass", "mass matrix is not positive definite"), ("task", "task is singular"), ("split", "J_a of the null-space basis split is singular")],
+)
+def test_a_decomposition_that_does_not_exist_is_refused_with_the_reason(arm, kind, case, message) -> None:
+    """Non-positive-definite M, a singular task (J M⁻¹ Jᵀ), a singular J_a: ConfigurationError."""
+    mass, jacobian = np.eye(6), np.hstack((np.eye(3), np.eye(3)))
+    if case == "mass":
+        mass = -mass
+    elif case == "task":
+        jacobian[2] = jacobian[1]
+    else:
+        jacobian[:, 2] = 0.0
+    d = DecoupledDynamics(NullSpaceBasis((0, 1, 2), 6)).update(mass, np.zeros((6, 6)), np.zeros(6), np.zeros(6), jacobian, np.zeros((3, 6)), np.zeros(6))
+    state = PointState(np.zeros(3), np.zeros(3), np.zeros(3))
+    with pytest.raises(ConfigurationError, match=message):
+        make_law(arm, kind).step(state, JointState(HOME, np.zeros(6)), PointReference(np.zeros(3), np.zeros(3), np.zeros(3)), d)
 
 
 def test_observer_estimate_is_bounded(arm) -> None:

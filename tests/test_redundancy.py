@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 from interaction.errors import ConfigurationError, ShapeError
-from interaction.redundancy import DecoupledDynamics, NullSpaceBasis
+from interaction.redundancy import NullSpaceBasis
 from platforms.arm.model import HOME, ArmModel
 from platforms.arm.null_space import ArmNullSpace
 
@@ -141,11 +141,3 @@ def test_basis_split_errors() -> None:
     with pytest.raises(ConfigurationError, match="singular"):
         basis.basis(singular)
     assert NullSpaceBasis.best_conditioned(singular).independent != (0, 1, 2)
-
-
-def test_decomposition_refuses_a_mass_matrix_that_is_not_positive_definite() -> None:
-    jac = np.hstack((np.eye(3), np.eye(3)))
-    with pytest.raises(ConfigurationError, match="positive definite"):
-        DecoupledDynamics(NullSpaceBasis((0, 1, 2), 6)).update(
-            -np.eye(6), np.zeros((6, 6)), np.zeros(6), np.zeros(6), jac, np.zeros((3, 6)), np.zeros(6)
-        )

@@ -49,8 +49,8 @@ class ArmNullSpace:
         gravity = data.Jcom.T.dot(self._weight)
         self.tool_position = data.oMf[fid].translation.copy()
         self.tool_velocity = jacobian.dot(velocity)
-        bias = data.nle - gravity + self._damping * velocity
-        return self.dynamics.update(data.M.copy(), coriolis, bias, gravity, jacobian, jacobian_rate, velocity)
+        nonlinear = data.nle + self._damping * velocity  # c + g, c with MuJoCo's joint damping
+        return self.dynamics.update(data.M.copy(), coriolis, nonlinear, gravity, jacobian, jacobian_rate, velocity)
 
     def task_state(self) -> PointState:
         """x, ẋ of the tool tip (world) at the last update (no force: the laws do not read one)."""
