@@ -14,13 +14,11 @@
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from interaction.errors import ConfigurationError
-from interaction.limits import clip_acted
 from interaction.types import Fault, Limited, TorqueCommand, WrenchCommand
+from platforms.arm import kernels
 from platforms.arm.task_space import ArmTaskSpace
 
 
@@ -58,6 +56,7 @@ class TorqueMap:
         self._lower = -self.limits
         self._step = self.rate_limit * self.period
         self._previous: np.ndarray | None = None
+        self._no_extra = np.zeros(task_space.model.nv)
 
     def reset(self, previous: np.ndarray | None = None) -> None:
         """Forget the previous torque: the next call rate-limits from ``previous`` (the torque the
@@ -73,24 +72,18 @@ class TorqueMap:
     def torques(self, command: WrenchCommand, velocity: np.ndarray, position: np.ndarray | None = None) -> TorqueCommand:
         """τ for this tick from the law's command (see the module docstring)."""
         ts = self.task_space
-        torque = ts.jacobian.T.dot(command.wrench - ts.dynamics.gravity_wrench) + ts.gravity_torque
+        extra = self._no_extra
         if self.posture is not None and position is not None and ts.dimension < ts.model.nv:
             posture_torque = self.posture_stiffness * (self.posture - position) - self.posture_damping * velocity
-            torque = torque + posture_torque - ts.jacobian.T.dot(ts.inertia.dot(ts.minv_jt.T.dot(posture_torque)))
+            extra = posture_torque - ts.jacobian.T.dot(ts.inertia.dot(ts.minv_jt.T.dot(posture_torque)))
         previous = ts.gravity_torque if self._previous is None else self._previous
-        fault = command.fault
-        if not math.isfinite(torque.dot(torque)):
-            torque, fault = previous, Fault.NONFINITE_RESULT
-        # One clip to the intersection of the torque box and the rate box around the previous torque.
-        lower = np.maximum(self._lower, previous - self._step)
-        upper = np.minimum(self._upper, previous + self._step)
-        limited_torque = np.minimum(np.maximum(torque, lower), upper)
+        torque, finite, torque_acted, rate_acted = kernels.limited_torque(
+            ts.jacobian, command.wrench, ts.dynamics.gravity_wrench, ts.gravity_torque, extra, previous, self._lower, self._upper, self._step
+        )
         limited = command.limited
-        if clip_acted(limited_torque, torque):
-            clipped = np.minimum(np.maximum(torque, self._lower), self._upper)
-            if clip_acted(clipped, torque):
-                limited |= Limited.TORQUE
-            if clip_acted(limited_torque, clipped):
-                limited |= Limited.TORQUE_RATE
-        self._previous = limited_torque
-        return TorqueCommand(limited_torque, limited, fault)
+        if torque_acted:
+            limited |= Limited.TORQUE
+        if rate_acted:
+            limited |= Limited.TORQUE_RATE
+        self._previous = torque
+        return TorqueCommand(torque, limited, command.fault if finite else Fault.NONFINITE_RESULT)

@@ -20,10 +20,10 @@ import math
 
 import numpy as np
 import pinocchio as pin
-import scipy.linalg.lapack as lapack
 
 from interaction.errors import ConfigurationError, ShapeError
 from interaction.types import TaskDynamics, ToolState
+from platforms.arm import kernels
 from platforms.arm.model import ArmModel
 
 
@@ -56,11 +56,9 @@ class ArmTaskSpace:
         self._data = model.pinocchio.createData()
         pin.computeAllTerms(model.pinocchio, self._data, pin.neutral(model.pinocchio), np.zeros(model.nv))
         self._weight = -self._data.mass[0] * model.pinocchio.gravity.linear  # J_com is normalised by data.mass[0]
-        self._condition_limit_sq = self.condition_limit**2
         self._pinocchio, self._frame, self._damping = model.pinocchio, model.tool_frame_id, model.joint_damping
         self._shape = (model.nv,)  # q and q̇ alike (revolute joints: nq = nv)
         self.dimension = 6 if self.task_frame is TaskFrame.TOOL else 3
-        self._identity = np.eye(self.dimension)
         self.regularized_modes = 0
         """How many modes the last update damped (0 away from singularities)."""
         self.invalid_updates = 0
@@ -90,18 +88,15 @@ class ArmTaskSpace:
             accel_bias = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
         self.jacobian = jacobian
         self.accel_bias = accel_bias
-        gravity = data.Jcom.T.dot(self._weight)
-        self.gravity_torque = gravity
-        self.bias_torque = data.nle - gravity + self._damping * velocity
-        cholesky, info = lapack.dpotrf(data.M, lower=0)  # reads the upper triangle crba filled
-        if info != 0:
+        status, gravity, bias, minv_jt, inertia, bias_wrench, gravity_wrench, damped = kernels.task_dynamics(
+            data.M, data.nle, data.Jcom, self._weight, self._damping, velocity, jacobian, accel_bias, self.condition_limit
+        )
+        if status == kernels.MASS_NOT_DEFINITE:
             raise ConfigurationError(f"the mass matrix is not positive definite at q = {position.tolist()}")
-        minv_jt, _ = lapack.dpotrs(cholesky, jacobian.T, lower=0)  # M⁻¹ Jᵀ
-        self.minv_jt = minv_jt
-        inertia = self._regularized_inverse(jacobian.dot(minv_jt))
-        self.inertia = inertia
-        jm = minv_jt.T  # J M⁻¹ (M symmetric)
-        self.dynamics = TaskDynamics.trusted(inertia, inertia.dot(jm.dot(self.bias_torque) - accel_bias), inertia.dot(jm.dot(gravity)))
+        if status != kernels.OK:
+            raise ConfigurationError("task-space inverse inertia has no eigen decomposition (non-finite state?)")
+        self.gravity_torque, self.bias_torque, self.minv_jt, self.inertia, self.regularized_modes = gravity, bias, minv_jt, inertia, damped
+        self.dynamics = TaskDynamics.trusted(inertia, bias_wrench, gravity_wrench)
         return True
 
     def update_kinematics(self, position: np.ndarray, velocity: np.ndarray) -> bool:
@@ -123,25 +118,6 @@ class ArmTaskSpace:
             self.invalid_updates += 1
             return False
         return True
-
-    def _regularized_inverse(self, inertia_inv: np.ndarray) -> np.ndarray:
-        # Fast path: cond(A) ≤ ‖A‖_F ‖A⁻¹‖_F, so when that bound is below κ_max the exact
-        # inverse (through Cholesky) is what the rule gives; otherwise decide on the eigenvalues.
-        cholesky, info = lapack.dpotrf(inertia_inv, lower=0)
-        if info == 0:
-            inverse, _ = lapack.dpotrs(cholesky, self._identity, lower=0)
-            a, b = inertia_inv.ravel(), inverse.ravel()
-            if a.dot(a) * b.dot(b) < self._condition_limit_sq:
-                self.regularized_modes = 0
-                return inverse
-        eigenvalues, vectors, info = lapack.dsyevd(inertia_inv)  # ascending
-        if info != 0 or not math.isfinite(eigenvalues[-1]) or eigenvalues[-1] <= 0.0:
-            raise ConfigurationError("task-space inverse inertia has no eigen decomposition (non-finite state?)")
-        floor = eigenvalues[-1] / self.condition_limit
-        soft = eigenvalues < floor
-        self.regularized_modes = int(np.count_nonzero(soft))
-        inverted = np.where(soft, np.maximum(eigenvalues, 0.0) / floor**2, 1.0 / np.maximum(eigenvalues, floor))
-        return (vectors * inverted) @ vectors.T
 
     @property
     def mass_matrix(self) -> np.ndarray:
