@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import enum
 
+import numba
 import numpy as np
 import pinocchio as pin
 
@@ -39,6 +40,7 @@ from interaction.gains import ImpedanceGains
 from interaction.limits import NO_WRENCH_LIMITS, WrenchLimits
 from interaction.pose_error import PoseErrorKind, Spring, make_spring
 from interaction.safe_output import SafeOutput
+from interaction.small_linalg import mv
 from interaction.types import (
     Diagnostics,
     Fault,
@@ -87,21 +89,37 @@ def impedance_wrench(
         wrench_ext: measured W_ext.
         accel_measured: measured V̇ (JOINT_DYNAMICS only).
     """
-    behaviour = restoring_wrench - gains.damping.dot(error_rate)
-    if formulation is Formulation.TASK_DYNAMICS:
-        accel = accel_feedforward + gains.inertia_inv.dot(wrench_ext + behaviour)
-        return dynamics.inertia.dot(accel) + dynamics.bias_wrench + dynamics.gravity_wrench - wrench_ext
-    if formulation is Formulation.JOINT_DYNAMICS:
-        return (
-            dynamics.inertia.dot(accel_measured)
-            + dynamics.bias_wrench
-            + dynamics.gravity_wrench
-            - gains.inertia.dot(accel_measured - accel_feedforward)
-            + behaviour
-        )
-    if formulation is Formulation.NO_ACCELERATION:
-        return dynamics.inertia.dot(accel_feedforward) + dynamics.bias_wrench + dynamics.gravity_wrench + behaviour
-    return dynamics.gravity_wrench + behaviour
+    return _formulation_wrench(
+        _FORMULATION_CODES[formulation],
+        gains.inertia,
+        gains.inertia_inv,
+        gains.damping,
+        dynamics.inertia,
+        dynamics.bias_wrench,
+        dynamics.gravity_wrench,
+        restoring_wrench,
+        error_rate,
+        accel_feedforward,
+        wrench_ext,
+        _NO_ACCEL[: error_rate.shape[0]] if accel_measured is None else accel_measured,
+    )
+
+
+_FORMULATION_CODES = {Formulation.TASK_DYNAMICS: 0, Formulation.JOINT_DYNAMICS: 1, Formulation.NO_ACCELERATION: 2, Formulation.GRAVITY_ONLY: 3}
+_NO_ACCEL = np.zeros(6)
+
+
+@numba.njit(cache=True)
+def _formulation_wrench(code, inertia, inertia_inv, damping, plant_inertia, bias, gravity, restoring, error_rate, accel_feedforward, wrench_ext, accel_measured):
+    """The four formulations of the module docstring (compiled: a handful of n × n products)."""
+    behaviour = restoring - mv(damping, error_rate)
+    if code == 0:  # TASK_DYNAMICS
+        return mv(plant_inertia, accel_feedforward + mv(inertia_inv, wrench_ext + behaviour)) + bias + gravity - wrench_ext
+    if code == 1:  # JOINT_DYNAMICS
+        return mv(plant_inertia, accel_measured) + bias + gravity - mv(inertia, accel_measured - accel_feedforward) + behaviour
+    if code == 2:  # NO_ACCELERATION
+        return mv(plant_inertia, accel_feedforward) + bias + gravity + behaviour
+    return gravity + behaviour  # GRAVITY_ONLY
 
 
 class _Impedance:

@@ -29,9 +29,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from interaction import redundancy_kernels as kernels
 from interaction.errors import ConfigurationError, ShapeError
 from interaction.limits import TorqueLimits
-from interaction import redundancy_kernels as kernels
 from interaction.redundancy import DecoupledDynamics
 from interaction.safe_output import SafeOutput
 from interaction.types import Diagnostics, Fault, JointState, PointReference, PointState, TorqueCommand

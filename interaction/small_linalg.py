@@ -153,3 +153,47 @@ def full(upper):
             full[i, j] = upper[i, j]
             full[j, i] = upper[i, j]
     return full
+
+
+@numba.njit(cache=True)
+def cho_inverse(factor, out):
+    """(L Lᵀ)⁻¹ written into ``out``."""
+    n = factor.shape[0]
+    for c in range(n):
+        for i in range(n):
+            total = 1.0 if i == c else 0.0
+            for j in range(i):
+                total -= factor[i, j] * out[j, c]
+            out[i, c] = total / factor[i, i]
+        for i in range(n - 1, -1, -1):
+            total = out[i, c]
+            for j in range(i + 1, n):
+                total -= factor[j, i] * out[j, c]
+            out[i, c] = total / factor[i, i]
+
+
+@numba.njit(cache=True)
+def cho_solve_transposed_into(factor, matrix, out):
+    """(L Lᵀ)⁻¹ Aᵀ written into ``out`` (A is k × n, out n × k)."""
+    n, k = out.shape
+    for c in range(k):
+        for i in range(n):
+            total = matrix[c, i]
+            for j in range(i):
+                total -= factor[i, j] * out[j, c]
+            out[i, c] = total / factor[i, i]
+        for i in range(n - 1, -1, -1):
+            total = out[i, c]
+            for j in range(i + 1, n):
+                total -= factor[j, i] * out[j, c]
+            out[i, c] = total / factor[i, i]
+
+
+@numba.njit(cache=True)
+def frobenius_sq(matrix):
+    """‖A‖_F²."""
+    total = 0.0
+    for i in range(matrix.shape[0]):
+        for j in range(matrix.shape[1]):
+            total += matrix[i, j] * matrix[i, j]
+    return total

@@ -77,8 +77,9 @@ class TorqueMap:
             posture_torque = self.posture_stiffness * (self.posture - position) - self.posture_damping * velocity
             extra = posture_torque - ts.jacobian.T.dot(ts.inertia.dot(ts.minv_jt.T.dot(posture_torque)))
         previous = ts.gravity_torque if self._previous is None else self._previous
-        torque, finite, torque_acted, rate_acted = kernels.limited_torque(
-            ts.jacobian, command.wrench, ts.dynamics.gravity_wrench, ts.gravity_torque, extra, previous, self._lower, self._upper, self._step
+        torque = np.empty(previous.shape[0])
+        finite, torque_acted, rate_acted = kernels.limited_torque(
+            ts.jacobian, command.wrench, ts.dynamics.gravity_wrench, ts.gravity_torque, extra, previous, self._lower, self._upper, self._step, torque
         )
         limited = command.limited
         if torque_acted:

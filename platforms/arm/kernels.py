@@ -18,73 +18,75 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from interaction.small_linalg import cho_solve, cholesky, mm, mv, tmv
+from interaction.small_linalg import cho_inverse, cho_solve_transposed_into, cholesky, frobenius_sq, mm, mv, tmv
 
 OK, MASS_NOT_DEFINITE, NO_EIGEN_DECOMPOSITION = 0, 1, 2
 
 
 @numba.njit(cache=True)
-def regularized_inverse(inertia_inv, condition_limit):
-    """Λ from Λ⁻¹ by the documented rule; returns (Λ, damped modes, ok)."""
+def regularized_inverse(inertia_inv, condition_limit, inertia):
+    """Λ from Λ⁻¹ by the documented rule, written into ``inertia``; returns (damped modes, ok)."""
     n = inertia_inv.shape[0]
     factor, ok = cholesky(inertia_inv, False)
     if ok:
-        inverse = cho_solve(factor, np.eye(n))
-        if np.sum(inertia_inv**2) * np.sum(inverse**2) < condition_limit**2:
-            return inverse, 0, True
+        cho_inverse(factor, inertia)
+        if frobenius_sq(inertia_inv) * frobenius_sq(inertia) < condition_limit**2:
+            return 0, True
     if not np.all(np.isfinite(inertia_inv)):
-        return np.zeros((n, n)), 0, False
+        return 0, False
     eigenvalues, vectors = np.linalg.eigh(0.5 * (inertia_inv + inertia_inv.T))  # ascending
     largest = eigenvalues[-1]
     if not (np.isfinite(largest) and largest > 0.0):
-        return np.zeros((n, n)), 0, False
+        return 0, False
     floor = largest / condition_limit
     inverted = np.empty(n)
-    soft = 0
+    damped = 0
     for i in range(n):
         if eigenvalues[i] < floor:
             inverted[i] = max(eigenvalues[i], 0.0) / floor**2
-            soft += 1
+            damped += 1
         else:
             inverted[i] = 1.0 / eigenvalues[i]
-    scaled = vectors * inverted  # columns scaled
-    return mm(scaled, np.ascontiguousarray(vectors.T)), soft, True
+    inertia[:, :] = mm(vectors * inverted, np.ascontiguousarray(vectors.T))
+    return damped, True
 
 
 @numba.njit(cache=True)
-def task_dynamics(mass_upper, nle, com_jacobian, weight, damping, velocity, jacobian, accel_bias, condition_limit):
-    """Returns (status, g, c, M⁻¹Jᵀ, Λ, μ, γ, damped modes).
+def task_dynamics(
+    mass_upper, nle, com_jacobian, weight, damping, velocity, jacobian, accel_bias, condition_limit,
+    gravity, bias, minv_jt, inertia, bias_wrench, gravity_wrench,
+):  # fmt: skip
+    """Fills g, c, M⁻¹Jᵀ, Λ, μ, γ (the last six arguments, fresh arrays from the caller: numba
+    then boxes no new arrays); returns (status, damped modes).
 
     g = J_comᵀ(−m g_world), c = nle − g + D q̇, Λ⁻¹ = J M⁻¹ Jᵀ, μ = Λ(J M⁻¹ c − J̇q̇), γ = Λ J M⁻¹ g.
     """
-    n, m = velocity.shape[0], jacobian.shape[0]
-    gravity = tmv(com_jacobian, weight)
-    bias = nle - gravity + damping * velocity
+    gravity[:] = tmv(com_jacobian, weight)
+    bias[:] = nle - gravity + damping * velocity
     factor, ok = cholesky(mass_upper, False)
     if not ok:
-        return MASS_NOT_DEFINITE, gravity, bias, np.zeros((n, m)), np.zeros((m, m)), np.zeros(m), np.zeros(m), 0
-    minv_jt = cho_solve(factor, jacobian.T.copy())
-    inertia, soft, ok = regularized_inverse(mm(jacobian, minv_jt), condition_limit)
+        return MASS_NOT_DEFINITE, 0
+    cho_solve_transposed_into(factor, jacobian, minv_jt)
+    damped, ok = regularized_inverse(mm(jacobian, minv_jt), condition_limit, inertia)
     if not ok:
-        return NO_EIGEN_DECOMPOSITION, gravity, bias, minv_jt, inertia, np.zeros(m), np.zeros(m), soft
-    bias_wrench = mv(inertia, tmv(minv_jt, bias) - accel_bias)
-    gravity_wrench = mv(inertia, tmv(minv_jt, gravity))
-    return OK, gravity, bias, minv_jt, inertia, bias_wrench, gravity_wrench, soft
+        return NO_EIGEN_DECOMPOSITION, damped
+    bias_wrench[:] = mv(inertia, tmv(minv_jt, bias) - accel_bias)
+    gravity_wrench[:] = mv(inertia, tmv(minv_jt, gravity))
+    return OK, damped
 
 
 @numba.njit(cache=True)
-def limited_torque(jacobian, wrench, gravity_wrench, gravity_torque, extra_torque, previous, lower, upper, step):
-    """Returns (τ, finite, torque limit acted, rate limit acted); a non-finite τ is replaced by
-    the previous torque before the clip."""
+def limited_torque(jacobian, wrench, gravity_wrench, gravity_torque, extra_torque, previous, lower, upper, step, out):
+    """Writes τ into ``out``; returns (finite, torque limit acted, rate limit acted). A
+    non-finite τ is replaced by the previous torque before the clip."""
     torque = tmv(jacobian, wrench - gravity_wrench) + gravity_torque + extra_torque
     finite = np.all(np.isfinite(torque))
     if not finite:
         torque = previous.copy()
-    out = np.empty(torque.shape[0])
     torque_acted, rate_acted = False, False
     for i in range(torque.shape[0]):
         boxed = min(max(torque[i], lower[i]), upper[i])
         out[i] = min(max(torque[i], max(lower[i], previous[i] - step)), min(upper[i], previous[i] + step))
         torque_acted |= boxed != torque[i]
         rate_acted |= out[i] != boxed
-    return out, finite, torque_acted, rate_acted
+    return finite, torque_acted, rate_acted

@@ -58,6 +58,7 @@ class ArmTaskSpace:
         self._weight = -self._data.mass[0] * model.pinocchio.gravity.linear  # J_com is normalised by data.mass[0]
         self._pinocchio, self._frame, self._damping = model.pinocchio, model.tool_frame_id, model.joint_damping
         self._shape = (model.nv,)  # q and q̇ alike (revolute joints: nq = nv)
+        self._mass, self._nle, self._com_jacobian = self._data.M, self._data.nle, self._data.Jcom  # views into Pinocchio's data
         self.dimension = 6 if self.task_frame is TaskFrame.TOOL else 3
         self.regularized_modes = 0
         """How many modes the last update damped (0 away from singularities)."""
@@ -88,9 +89,19 @@ class ArmTaskSpace:
             accel_bias = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
         self.jacobian = jacobian
         self.accel_bias = accel_bias
-        status, gravity, bias, minv_jt, inertia, bias_wrench, gravity_wrench, damped = kernels.task_dynamics(
-            data.M, data.nle, data.Jcom, self._weight, self._damping, velocity, jacobian, accel_bias, self.condition_limit
+        n, m = self._shape[0], self.dimension
+        gravity, bias, minv_jt, inertia, bias_wrench, gravity_wrench = (
+            np.empty(n),
+            np.empty(n),
+            np.empty((n, m)),
+            np.empty((m, m)),
+            np.empty(m),
+            np.empty(m),
         )
+        status, damped = kernels.task_dynamics(
+            self._mass, self._nle, self._com_jacobian, self._weight, self._damping, velocity, jacobian, accel_bias, self.condition_limit,
+            gravity, bias, minv_jt, inertia, bias_wrench, gravity_wrench,
+        )  # fmt: skip
         if status == kernels.MASS_NOT_DEFINITE:
             raise ConfigurationError(f"the mass matrix is not positive definite at q = {position.tolist()}")
         if status != kernels.OK:
