@@ -10,6 +10,8 @@
 * The rate limit defaults to libfranka's 1 N·m per ms; on the first call the previous torque is
   taken as g(q), so a controller starting on a resting arm does not ramp up from zero, or as the
   torque the arm applies now when given (``reset(previous)``: taking over a running arm).
+
+The map and the clip run per tick in :func:`platforms.arm.kernels.limited_torque` (compiled).
 """
 
 from __future__ import annotations

@@ -11,6 +11,8 @@ s_i / (s_i² + λ_i²) with λ_i² = ε² − s_i², i.e. s_i / ε². This is da
 mode: continuous at s_i = ε, zero at a singularity, and ‖Λ‖ ≤ 1/ε = κ_max / s₁, so Λ, μ, γ and
 the torques Jᵀ W stay finite and bounded through the wrist (q5 → 0), elbow (q3 → 0) and shoulder
 singularities. Away from them (cond(Λ⁻¹) < κ_max) nothing changes.
+
+The numerics run per tick in :func:`platforms.arm.kernels.task_dynamics` (compiled).
 """
 
 from __future__ import annotations
@@ -78,8 +80,7 @@ class ArmTaskSpace:
         # accelerations data.a (q̈ = 0, so the frame acceleration is J̇ q̇) and the centre of mass
         # Jacobian J_com, from which g(q) = −m J_comᵀ g_world (no second RNEA pass).
         pin.computeAllTerms(model, data, position, velocity)
-        pin.updateFramePlacement(model, data, fid)
-        self.T_world_tool = data.oMf[fid].copy()
+        self.T_world_tool = pin.updateFramePlacement(model, data, fid).copy()
         self.twist_tool = pin.getFrameVelocity(model, data, fid, pin.LOCAL).vector
         if self.task_frame is TaskFrame.TOOL:
             jacobian = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
