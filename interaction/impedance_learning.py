@@ -7,20 +7,26 @@ r^k(0) = r_d(0)). Within trial k the reference x_r follows the impedance model (
 
 with the measured interaction force f_e (the force the robot exerts on the environment, positive
 when it presses in) and profiles C_d^k(t), G_d^k(t) sampled on the trial's tick grid. M_d is fixed
-at the apparent inertia (Remark 1). Between trials both profiles are updated point by point
-(eq. (19)) against the cost of Remark 2,
-
-    ε(t) = a e_x(t) − b ∫₀ᵗ e_f ds,   θ(t) = |ε(t)|,   e_x = x_d − x_r,  e_f = f_e − f_d,
+at the apparent inertia (Remark 1). Between trials both profiles are updated point by point by
+eq. (19),
 
     C_d^k = C_d^{k−1} − α_C ė_x (ṙ^k − ṙ_d),   G_d^k = G_d^{k−1} − α_G e_x (ṙ^k − ṙ_d),
 
-where ṙ − ṙ_d = ε̇ = a ė_x − b e_f. The rates are α = λα'/α (eq. (19)) with λ the gain of
-Lemma 1, which must satisfy ‖1 − λ𝒞ℬ‖ < 1, so λ has the sign of 𝒞ℬ = ∂ε̇/∂f_e. Pressing
-harder moves a passive environment further in, so ė_x falls, and −b e_f falls with it: 𝒞ℬ < 0
-for every a, b ≥ 0 and every environment of eq. (9). The signed rates are therefore negative;
-this class takes their magnitudes and applies the sign (:attr:`ImpedanceLearning.direction`).
-With the opposite sign (the rates taken positive as printed) the cost rises: the scenario
-``arm-impedance-learning`` runs both and reports them.
+with e_x = x_d − x_r and the output r = 𝒞ζ of eq. (13)–(14): ζ = [x, ẋ, ∫f_e], 𝒞 = [a, 0, b]
+(seed 004 §4.3.1: [10, 0, 3]). On a robot that follows its reference, x = x_r = x_d − e_x, so with
+r_d = a x_d + b ∫f_d
+
+    r − r_d = b ∫e_f − a e_x,   ṙ − ṙ_d = b e_f − a ė_x,   e_f = f_e − f_d,
+
+and θ = |r − r_d| = |a e_x − b ∫e_f| is Remark 2's cost. Lemma 1 asks ‖1 − λ𝒞ℬ‖ < 1 with
+ℬ = [0; −M_e⁻¹; I], i.e. 𝒞ℬ = b > 0: λ > 0 and the rates α = λα'/α are positive, as printed.
+(Read with ṙ − ṙ_d = a ė_x − b e_f instead, the same law would need negative rates; the scenario
+``arm-impedance-learning`` also runs the update with its sign flipped, and that cost rises.)
+
+Safe action: samples of a trial record that are not finite leave the profiles unchanged there
+(counted in :attr:`ImpedanceLearning.skipped_samples`); a non-finite force in
+:meth:`ImpedanceReference.step` counts as zero force for that tick (counted in
+:attr:`ImpedanceReference.invalid_forces`).
 
 Per-iteration figure of merit: the RMS of θ(t) over the trial.
 """
@@ -67,6 +73,8 @@ class ImpedanceReference:
         self.profile = profile
         self.period = float(period)
         self.index = 0
+        self.invalid_forces = 0
+        """Ticks whose force was not finite (taken as zero)."""
         self.error = 0.0
         """e_x = x_d − x_r [m]."""
         self.error_rate = 0.0
@@ -79,7 +87,9 @@ class ImpedanceReference:
         x_d, it never takes a NaN); past the profile's end its last sample is held.
         """
         i = min(self.index, self.profile.damping.shape[0] - 1)
-        force = force if math.isfinite(force) else 0.0
+        if not math.isfinite(force):
+            force = 0.0
+            self.invalid_forces += 1
         self.error_accel = (force - self.profile.damping[i] * self.error_rate - self.profile.stiffness[i] * self.error) / self.inertia
         self.error_rate += self.period * self.error_accel
         self.error += self.period * self.error_rate
@@ -101,16 +111,13 @@ class ImpedanceLearning:
     """The update of eq. (19) between trials, with its cost (module docstring).
 
     Args:
-        position_weight: a [1/m] in ε = a e_x − b ∫e_f.
+        position_weight: a [1/m] in θ = |a e_x − b ∫e_f| (𝒞 = [a, 0, b]).
         force_weight: b [1/(N·s)].
-        damping_rate: |α_C|, stiffness_rate: |α_G| (the signed rates are −|α|, module docstring).
+        damping_rate: α_C, stiffness_rate: α_G (> 0: Lemma 1 with 𝒞ℬ = b > 0).
         period: h [s].
         damping_bounds, stiffness_bounds: the profiles are kept within these (a stable impedance
             model needs C_d > 0 and G_d ≥ 0) [N·s/m], [N/m].
     """
-
-    direction = -1.0
-    """sign(𝒞ℬ) = sign(λ) of Lemma 1 for this cost: the signed rates are direction × |α|."""
 
     def __init__(
         self,
@@ -131,6 +138,8 @@ class ImpedanceLearning:
         ):
             if not (math.isfinite(value) and value >= 0):
                 raise ConfigurationError(f"{name} must be a finite number >= 0, got {value}")
+        if not (math.isfinite(period) and period > 0):
+            raise ConfigurationError(f"period must be a finite positive number, got {period}")
         if not (damping_bounds[0] > 0 and stiffness_bounds[0] >= 0):
             raise ConfigurationError(f"bounds must keep C_d > 0 and G_d >= 0, got {damping_bounds}, {stiffness_bounds}")
         self.position_weight = float(position_weight)
@@ -140,21 +149,26 @@ class ImpedanceLearning:
         self.period = float(period)
         self.damping_bounds = damping_bounds
         self.stiffness_bounds = stiffness_bounds
+        self.skipped_samples = 0
+        """Samples of trial records that were not finite (the profiles kept their values there)."""
 
     def cost_signal(self, trial: TrialRecord) -> np.ndarray:
-        """ε(t) = a e_x − b ∫e_f (the integral by the rectangle rule on the tick grid)."""
+        """a e_x − b ∫e_f = −(r − r_d) (the integral by the rectangle rule on the tick grid)."""
         integral = np.concatenate(([0.0], np.cumsum(trial.force_error)[:-1])) * self.period
         return self.position_weight * trial.error - self.force_weight * integral
 
     def cost(self, trial: TrialRecord) -> float:
-        """RMS of θ(t) = |ε(t)| over the trial."""
+        """RMS of θ(t) = |r − r_d| over the trial."""
         return float(np.sqrt(np.mean(self.cost_signal(trial) ** 2)))
 
-    def update(self, profile: ImpedanceProfile, trial: TrialRecord, *, direction: float | None = None) -> ImpedanceProfile:
-        """Eq. (19): the profiles for the next trial. ``direction`` overrides the sign (to show
-        what the printed sign does); leave it None for the learning law."""
-        sign = self.direction if direction is None else float(direction)
-        output_rate = self.position_weight * trial.error_rate - self.force_weight * trial.force_error  # ṙ − ṙ_d = ε̇
-        damping = profile.damping - sign * self.damping_rate * trial.error_rate * output_rate
-        stiffness = profile.stiffness - sign * self.stiffness_rate * trial.error * output_rate
+    def update(self, profile: ImpedanceProfile, trial: TrialRecord, *, sign: float = 1.0) -> ImpedanceProfile:
+        """Eq. (19): the profiles for the next trial. ``sign=-1`` flips the update (to show that
+        the flipped law does not learn); the learning law is the default."""
+        output_rate = self.force_weight * trial.force_error - self.position_weight * trial.error_rate  # ṙ − ṙ_d
+        usable = np.isfinite(output_rate) & np.isfinite(trial.error)
+        self.skipped_samples += int(np.count_nonzero(~usable))
+        output_rate = np.where(usable, output_rate, 0.0)
+        error, error_rate = np.where(usable, trial.error, 0.0), np.where(usable, trial.error_rate, 0.0)
+        damping = profile.damping - sign * self.damping_rate * error_rate * output_rate
+        stiffness = profile.stiffness - sign * self.stiffness_rate * error * output_rate
         return ImpedanceProfile(np.clip(damping, *self.damping_bounds), np.clip(stiffness, *self.stiffness_bounds))

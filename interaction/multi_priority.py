@@ -17,12 +17,18 @@ equations are not sign-consistent, and taken literally two of them are unstable:
   Ξ_x ż = −(K_p + η_xx)z + J#ᵀ(τ_ext − τ̂_ext), eq. (31), and the adaptation law as printed,
   eq. (30), τ̂̇ = Γ⁻¹J#z, then cancels the cross terms of V = ½zᵀΞ_xz + ½τ̃ᵀΓτ̃ (eq. (37)–(41)).
 
-Gains in impedance terms: with K_p = B (task damping) and K_a = B⁻¹K, the feedback −K_p z =
-−B ė − K e is a spring K and damper B on the task error: the paper's experiment quotes its task
-gains this way (K_p = 1000, B_p = 30 → K = 1000 N/m, B = 30 N·s/m here).
+Gains in impedance terms: with K_p = B and K_a = B⁻¹K the feedback −K_p z = −B ė − K e, and since
+the law also adds Ξ_x ẍ_s = Ξ_x(ẍ_r − K_a ė), the closed loop (free of τ_ext, η_xx aside) is
+Ξ_x ë + (B + Ξ_x K_a) ė + K e = 0: stiffness K, damping B + Ξ_x B⁻¹K. The paper's experiment quotes
+K_p = 1000, B_p = 30; read here as K = 1000 N/m and B = 30 N·s/m (K_a = 33 s⁻¹), which at the
+arm's Ξ_x ≈ 3–5 kg gives a damping of about 130–190 N·s/m, an overdamped task.
 
-Safe action: see :mod:`interaction.safe_output` (hold the last torque, counted); the observer
-does not integrate on a held tick, and its estimate is kept within the joint torque limits.
+Safe action: see :mod:`interaction.safe_output` (hold the last torque, counted). A decomposition
+that does not exist at this state (M or JM⁻¹Jᵀ not positive definite, J_a of the basis split
+singular) is such a non-finite result: the last torque is held, flagged ``NONFINITE_RESULT``, and
+the reason kept in ``last_failure``. The observer does not integrate on a held tick nor on a tick
+whose torque the limits clipped (conditional integration: no wind-up while saturated), and its
+estimate stays within the joint torque limits.
 """
 
 from __future__ import annotations
@@ -45,7 +51,8 @@ class DisturbanceObserver:
     (an estimate beyond what the motors can oppose serves no purpose and would wind up).
 
     Args:
-        rate: Γ⁻¹ (n × n, symmetric positive definite; scalar or diagonal accepted) [1/(kg·s)].
+        rate: Γ⁻¹ (n × n, symmetric positive definite; scalar or diagonal accepted) [N·m/rad]
+            (τ̂ in N·m integrates J#z in rad/s).
         bound: |τ̂_i| ≤ bound_i [N·m].
         period: h [s].
     """
@@ -86,10 +93,16 @@ class _NullSpaceLaw:
         check_symmetric_definite("task damping B", self.damping, definite=True)
         check_symmetric_definite("null-space stiffness K_φ", self.null_stiffness, definite=False)
         self._output = SafeOutput(n, torque_limits, TorqueCommand)
+        self.last_failure: str | None = None
+        """Why the last decomposition failed (None while none has)."""
 
     @property
     def diagnostics(self) -> Diagnostics:
         return self._output.diagnostics
+
+    def _decomposition_failed(self, status: int) -> TorqueCommand:
+        self.last_failure = kernels.STATUS_MESSAGES[status]
+        return self._output.hold(Fault.NONFINITE_RESULT)
 
     def _usable(self, task: PointState, joints: JointState) -> bool:
         if task.position_world.shape != (self.task_dimension,) or joints.position.shape != self.posture.shape:
@@ -153,9 +166,10 @@ class MultiPriorityImpedance(_NullSpaceLaw):
             task.position_world, task.velocity_world, reference.position_world, reference.velocity_world, reference.accel_world,
             self._sliding_gain, self.damping, self.null_damping, self.null_stiffness, self.posture, self.disturbance_estimate,
         )  # fmt: skip
-        _raise_on(status)
+        if status != kernels.OK:
+            return self._decomposition_failed(status)
         command = self._output.finish(torque, joints.velocity)
-        if self.observer is not None and command.fault is Fault.NONE:
+        if self.observer is not None and command.fault is Fault.NONE and not command.limited:
             self.observer.update(sliding_joint)
         return command
 
@@ -191,10 +205,6 @@ class ProjectedNullSpaceImpedance(_NullSpaceLaw):
             task.position_world, task.velocity_world, reference.position_world, reference.velocity_world, reference.accel_world,
             self.stiffness, self.damping, self.null_stiffness, self.joint_damping, self.posture,
         )  # fmt: skip
-        _raise_on(status)
+        if status != kernels.OK:
+            return self._decomposition_failed(status)
         return self._output.finish(torque, joints.velocity)
-
-
-def _raise_on(status: int) -> None:
-    if status != kernels.OK:
-        raise ConfigurationError(kernels.STATUS_MESSAGES[status])

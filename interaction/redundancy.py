@@ -28,10 +28,11 @@ matrices of eq. (20)–(25) on demand (tests, inspection).
 Choice of Z (continuity): Z(q) = P[−J_a⁻¹J_b; I_r] (the minimal null-space basis of seed 004's
 ref. [19]), with the split of the joints into m "independent" columns a and r "redundant" columns
 b fixed once, where J_a is best conditioned at the start. Z is then a smooth function of q alone:
-no SVD, no sign or basis flips along a trajectory, and ϑ is simply the redundant joints' share of
-q̇. It is defined while J_a stays regular; where J_a nears a singularity the entries of J_a⁻¹J_b
-grow without bound, so a basis with ‖J_a⁻¹J_b‖_F above ``basis_limit`` is refused
-(``ConfigurationError``).
+no SVD, no sign or basis flips along a trajectory, and ϑ is in rad/s of the redundant joints
+(ϑ = q̇_b when the task is at rest, ẋ = 0). It is defined while J_a stays regular; where J_a nears a
+singularity the entries of J_a⁻¹J_b grow without bound, so a basis with ‖J_a⁻¹J_b‖_F above
+``basis_limit`` is refused (``ConfigurationError`` from :meth:`NullSpaceBasis.basis`; the laws'
+kernels apply the same rule and hold their last torque instead).
 """
 
 from __future__ import annotations

@@ -41,15 +41,18 @@ class BodyPush:
     force_world: Callable[[float], np.ndarray]
 
 
-@dataclass(frozen=True)
+@dataclass
 class SpringDamperEnvironment:
-    """The environment of seed 004 eq. (9) along one world axis, acting on the tool tip as a
-    one-sided Kelvin–Voigt contact: with x the tip's depth past the face along ``into`` (and
-    ẋ, ẍ its rates), the tip feels f = max(0, M_e ẍ + C_e ẋ + G_e x) against ``into`` while x > 0.
+    """The environment of seed 004 eq. (9) along one world axis, M_e ẍ + C_e ẋ + G_e x = f_e.
 
-    The force is applied at the tip as the hand's is, so the F/T sensor measures it; ẍ is the
-    last physics step's (a 0.5 ms lag, small against the arm's own dynamics for a light M_e).
-    MuJoCo's own contact is not used for it: its soft constraints carry load through the contact
+    A body of mass M_e on a spring G_e and a damper C_e, with its own state (x, ẋ along ``into``,
+    from rest at the face), that the tool tip meets through a stiff one-sided contact
+    f_e = max(0, k_c p + c_c ṗ) while the tip is in it (p = tip depth − x > 0). Both are advanced
+    at every physics step (semi-implicit Euler); the contact force is applied at the tip as the
+    hand's is, so the F/T sensor measures it. With M_e = 0 (seed 004 §4.3.1) there is no body:
+    f_e = max(0, C_e ẋ + G_e x) with x the tip's own depth.
+
+    MuJoCo's contact is not used for it: its soft constraints carry load through the contact
     acceleration rather than the penetration, and a moving plate pressed that way loses contact
     for single steps, which a per-sample learning law would learn as spikes.
 
@@ -57,6 +60,7 @@ class SpringDamperEnvironment:
         face: a point of the undisturbed face, world frame [m].
         into: unit vector pointing into the environment, world frame.
         mass, damping, stiffness: M_e [kg], C_e [N·s/m], G_e [N/m].
+        contact_stiffness: k_c [N/m] (≫ G_e); the contact damping c_c is critical for M_e.
     """
 
     face: np.ndarray
@@ -64,10 +68,24 @@ class SpringDamperEnvironment:
     mass: float
     damping: float
     stiffness: float
+    contact_stiffness: float = 1e5
+    position: float = 0.0
+    velocity: float = 0.0
 
-    def force(self, depth: float, rate: float, accel: float) -> float:
-        """The environment's push on the tip, against ``into`` [N] (≥ 0)."""
-        return max(0.0, self.mass * accel + self.damping * rate + self.stiffness * depth) if depth > 0 else 0.0
+    def reset(self) -> None:
+        self.position, self.velocity = 0.0, 0.0
+
+    def step(self, tip_depth: float, tip_rate: float, period: float) -> float:
+        """Advance by one physics step with the tip at ``tip_depth`` past the face, moving in at
+        ``tip_rate``; returns the contact force on the tip, against ``into`` [N] (≥ 0)."""
+        if self.mass == 0.0:
+            return max(0.0, self.damping * tip_rate + self.stiffness * tip_depth) if tip_depth > 0 else 0.0
+        penetration = tip_depth - self.position
+        contact_damping = 2.0 * math.sqrt(self.contact_stiffness * self.mass)
+        force = max(0.0, self.contact_stiffness * penetration + contact_damping * (tip_rate - self.velocity)) if penetration > 0 else 0.0
+        self.velocity += period * (force - self.damping * self.velocity - self.stiffness * self.position) / self.mass
+        self.position += period * self.velocity
+        return force
 
 
 def build_arm_model(surface: Surface | None = None, *, timestep: float = 0.0005) -> mujoco.MjModel:
@@ -114,14 +132,14 @@ class ArmSim:
         """Optional environment of seed 004 eq. (9) at the tool tip."""
         self.environment_force = 0.0
         """|f| of the environment on the tip at the last physics step [N] (ground truth)."""
-        self._environment_rate = 0.0
         self.reset(q0)
 
     def reset(self, q0: np.ndarray) -> None:
         mujoco.mj_resetData(self.model, self.data)
+        if self.environment is not None:
+            self.environment.reset()
         self.data.qpos[: self.nv_arm] = q0
         mujoco.mj_forward(self.model, self.data)
-        self._environment_rate = 0.0
         self._remember_sensor_state()
 
     @property
@@ -146,9 +164,7 @@ class ArmSim:
         env = self.environment
         depth = float(env.into @ (tip - env.face))
         rate = float(env.into @ (self.data.site_xmat[self._site_tip].reshape(3, 3) @ self.tool_tip_twist()[:3]))
-        accel = (rate - self._environment_rate) / self.physics_period
-        self._environment_rate = rate
-        self.environment_force = env.force(depth, rate, accel)
+        self.environment_force = env.step(depth, rate, self.physics_period)
         return self.environment_force
 
     def _apply_point_force(self, body: int, point_world: np.ndarray, force_world: np.ndarray) -> None:
@@ -176,7 +192,15 @@ class ArmSim:
         self._sensor_q = self.data.qpos[: self.nv_arm].copy()
         self._sensor_dq = self.data.qvel[: self.nv_arm].copy()
 
-    def step_servo(self, position_ref: np.ndarray, velocity_ref: np.ndarray, period: float, accel_ref: np.ndarray | None = None, *, feedforward: np.ndarray | None = None) -> None:
+    def step_servo(
+        self,
+        position_ref: np.ndarray,
+        velocity_ref: np.ndarray,
+        period: float,
+        accel_ref: np.ndarray | None = None,
+        *,
+        feedforward: np.ndarray | None = None,
+    ) -> None:
         """Run the embedded joint servo (as UR's servoj) for ``period`` seconds.
 
         Inside, at every physics step: τ = M(q)(q̈_ref + K_d (q̇_ref − q̇) + K_p (q_ref − q)) + b(q, q̇)

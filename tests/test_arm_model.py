@@ -36,7 +36,9 @@ def test_pinocchio_matches_mujoco_at_50_random_configurations(arm) -> None:
         mujoco.mj_jacSite(mj_model, mj_data, jacp, jacr, site)
         pin.computeJointJacobians(arm.pinocchio, data, q)
         pin.updateFramePlacements(arm.pinocchio, data)
-        np.testing.assert_allclose(pin.getFrameJacobian(arm.pinocchio, data, arm.tool_frame_id, pin.LOCAL_WORLD_ALIGNED), np.vstack((jacp, jacr)), atol=1e-8)
+        np.testing.assert_allclose(
+            pin.getFrameJacobian(arm.pinocchio, data, arm.tool_frame_id, pin.LOCAL_WORLD_ALIGNED), np.vstack((jacp, jacr)), atol=1e-8
+        )
         mass = np.zeros((6, 6))
         mujoco.mj_fullM(mj_model, mj_data, mass)
         np.testing.assert_allclose(task.mass_matrix, mass, atol=1e-8)
@@ -65,7 +67,9 @@ def test_task_dynamics_reproduce_the_joint_dynamics(arm, rng) -> None:
         accel = pin.getFrameAcceleration(arm.pinocchio, data, arm.tool_frame_id, pin.LOCAL).vector
         torque = task.mass_matrix @ ddq + task.bias_torque + task.gravity_torque
         d = task.dynamics
-        np.testing.assert_allclose(d.inertia @ accel + d.bias_wrench + d.gravity_wrench, np.linalg.solve(task.jacobian.T, torque), rtol=1e-8, atol=1e-8)
+        np.testing.assert_allclose(
+            d.inertia @ accel + d.bias_wrench + d.gravity_wrench, np.linalg.solve(task.jacobian.T, torque), rtol=1e-8, atol=1e-8
+        )
 
 
 @pytest.mark.parametrize(("name", "joint", "value"), [("wrist", 4, 0.0), ("elbow", 2, 0.0), ("shoulder", None, None)])
@@ -156,3 +160,33 @@ def test_simulated_tool_twist_is_pinocchio_body_twist(arm, rng) -> None:
         pin.forwardKinematics(arm.pinocchio, data, q, dq)
         expected = pin.getFrameVelocity(arm.pinocchio, data, arm.tool_frame_id, pin.LOCAL).vector
         np.testing.assert_allclose(sim.tool_tip_twist(), expected, atol=1e-9)
+
+
+def test_body_push_is_the_point_force_pinocchio_predicts(arm) -> None:
+    """The elbow push of seed 004's scenarios, as MuJoCo applies it (xfrc_applied on the forearm),
+    is the generalized force J_pᵀ F of Pinocchio's point Jacobian at the push point, and it loads
+    the shoulder pan, shoulder lift and elbow joints (not one direction only)."""
+    import mujoco
+
+    from sims.arm import ArmSim, build_arm_model
+    from sims.scenarios.arm_redundancy import PUSH_DIRECTION, elbow_push
+
+    sim = ArmSim(build_arm_model(None), HOME + 0.1)
+    sim.body_push = elbow_push(0.0, 10.0, ramp=1e-9)
+    sim.data.time = 1.0
+    mujoco.mj_forward(sim.model, sim.data)
+    free = sim.data.qfrc_smooth.copy()
+    sim._apply_external_forces()
+    mujoco.mj_forward(sim.model, sim.data)
+    applied = sim.data.qfrc_smooth - free
+    force = sim.body_push.force_world(1.0)
+    np.testing.assert_allclose(force, (30.0 + 10.0 * np.sin(2 * np.pi * 0.1)) * PUSH_DIRECTION)
+    data = arm.pinocchio.createData()
+    frame = arm.pinocchio.getFrameId("forearm_link")
+    pin.computeJointJacobians(arm.pinocchio, data, HOME + 0.1)
+    pin.updateFramePlacements(arm.pinocchio, data)
+    jacobian = pin.getFrameJacobian(arm.pinocchio, data, frame, pin.LOCAL_WORLD_ALIGNED)
+    lever = sim.body_push_point() - data.oMf[frame].translation
+    point_jacobian = jacobian[:3] - pin.skew(lever) @ jacobian[3:]
+    np.testing.assert_allclose(applied[:6], point_jacobian.T @ force, atol=1e-9)
+    assert np.all(np.abs(applied[:3]) > 1.0) and np.all(np.abs(applied[3:6]) < 1e-9)

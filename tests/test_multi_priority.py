@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from interaction.errors import ConfigurationError, GainError, ShapeError
+from interaction.errors import GainError, ShapeError
 from interaction.limits import TorqueLimits
 from interaction.multi_priority import DisturbanceObserver, MultiPriorityImpedance, ProjectedNullSpaceImpedance
 from interaction.redundancy import DecoupledDynamics, NullSpaceBasis
@@ -152,8 +152,9 @@ def test_torques_stay_within_the_limits_far_from_the_reference(arm) -> None:
     "case, message",
     [("mass", "mass matrix is not positive definite"), ("task", "task is singular"), ("split", "J_a of the null-space basis split is singular")],
 )
-def test_a_decomposition_that_does_not_exist_is_refused_with_the_reason(arm, kind, case, message) -> None:
-    """Non-positive-definite M, a singular task (J M⁻¹ Jᵀ), a singular J_a: ConfigurationError."""
+def test_a_decomposition_that_does_not_exist_holds_the_last_torque_with_the_reason(arm, kind, case, message) -> None:
+    """Non-positive-definite M, a singular task (J M⁻¹ Jᵀ), a singular J_a: the law holds its last
+    torque (zero before the first), flags NONFINITE_RESULT, counts it and keeps the reason."""
     mass, jacobian = np.eye(6), np.hstack((np.eye(3), np.eye(3)))
     if case == "mass":
         mass = -mass
@@ -161,10 +162,27 @@ def test_a_decomposition_that_does_not_exist_is_refused_with_the_reason(arm, kin
         jacobian[2] = jacobian[1]
     else:
         jacobian[:, 2] = 0.0
-    d = DecoupledDynamics(NullSpaceBasis((0, 1, 2), 6)).update(mass, np.zeros((6, 6)), np.zeros(6), np.zeros(6), jacobian, np.zeros((3, 6)), np.zeros(6))
+    d = DecoupledDynamics(NullSpaceBasis((0, 1, 2), 6)).update(
+        mass, np.zeros((6, 6)), np.zeros(6), np.zeros(6), jacobian, np.zeros((3, 6)), np.zeros(6)
+    )
     state = PointState(np.zeros(3), np.zeros(3), np.zeros(3))
-    with pytest.raises(ConfigurationError, match=message):
-        make_law(arm, kind).step(state, JointState(HOME, np.zeros(6)), PointReference(np.zeros(3), np.zeros(3), np.zeros(3)), d)
+    law = make_law(arm, kind)
+    command = law.step(state, JointState(HOME, np.zeros(6)), PointReference(np.zeros(3), np.zeros(3), np.zeros(3)), d)
+    assert command.fault is Fault.NONFINITE_RESULT and np.all(command.torque == 0.0)
+    assert message in law.last_failure and law.diagnostics.nonfinite_results == 1
+
+
+def test_observer_does_not_wind_up_while_the_torques_saturate(arm) -> None:
+    """A reference 1 m away saturates the motors: the observer does not integrate on those ticks."""
+    law = make_law(arm, "observer")
+    controller = ArmNullSpaceController(arm, law, HOME)
+    sim = ArmSim(build_arm_model(None), HOME)
+    far = PointReference(sim.tool_tip_pose().translation + 1.0, np.zeros(3), np.zeros(3))
+    for _ in range(50):
+        command = controller.step(sim.state(), far)
+        assert Limited.TORQUE in command.limited
+        sim.step_torque(command.torque, PERIOD)
+    np.testing.assert_array_equal(law.disturbance_estimate, 0.0)
 
 
 def test_observer_estimate_is_bounded(arm) -> None:

@@ -2,12 +2,13 @@
 
 * ``arm-nullspace-push`` (§4.2.1): hold x_d while a person pushes the elbow for 20 s.
 * ``arm-nullspace-track`` (§4.2.2): track z_d = z_0 + 0.05 sin(0.3 t) with the same push.
-* ``arm-impedance-learning`` (§4.3): press into an unknown mass–spring–damper plate, trial after
+* ``arm-impedance-learning`` (§4.3): press into an unknown mass–spring–damper environment, trial after
   trial, learning C_d(t), G_d(t); §4.3.1's own 1-D simulation is reproduced alongside.
 
-Gains: the paper's (§4.2.1), translation block, unchanged: K_p = 1000, B_p = 30 (task K, B),
+Gains: the paper's (§4.2.1), translation block, unchanged: K_p = 1000, B_p = 30 read as the task
+stiffness K and damping B (see :mod:`interaction.multi_priority` for the closed loop's damping),
 K_v = 10 (joint stiffness K_φ), B_v = 0.4 (null-space damping K_v). The arm's 150 N·m joints carry
-them without saturating. The observer rate Γ⁻¹ = 200 is ours (the paper gives none).
+them without saturating. The observer rate Γ⁻¹ = 200 N·m/rad is ours (the paper gives none).
 """
 
 from __future__ import annotations
@@ -60,15 +61,20 @@ def make_controller(variant: str, q0: np.ndarray = HOME) -> ArmNullSpaceControll
     return ArmNullSpaceController(model, law, q0)
 
 
+PUSH_DIRECTION = np.array((1.0, 0.6, -0.3)) / np.linalg.norm((1.0, 0.6, -0.3))
+"""Toward the base, sideways and down (world): not along the forearm, so the push loads the shoulder
+pan, shoulder lift and elbow joints at once."""
+
+
 def elbow_push(start: float, stop: float, *, mean: float = 30.0, swing: float = 10.0, ramp: float = 0.5) -> BodyPush:
-    """A person pushing the forearm 0.1 m from the elbow, horizontally (+x, toward the base's
-    axis), with 20–40 N (mean ± swing at 0.1 Hz), ramped in and out over ``ramp`` s."""
+    """A person pushing the forearm 0.1 m from the elbow along :data:`PUSH_DIRECTION`, with 20–40 N
+    (mean ± swing at 0.1 Hz), ramped in and out over ``ramp`` s."""
 
     def force(t: float) -> np.ndarray:
         if not start < t < stop:
             return np.zeros(3)
         envelope = min(1.0, (t - start) / ramp, (stop - t) / ramp)
-        return np.array((envelope * (mean + swing * math.sin(2 * math.pi * 0.1 * (t - start))), 0.0, 0.0))
+        return envelope * (mean + swing * math.sin(2 * math.pi * 0.1 * (t - start))) * PUSH_DIRECTION
 
     return BodyPush("forearm_link", np.array((-0.1, 0.0, 0.0)), force)
 
@@ -247,7 +253,7 @@ def run_arm_nullspace_track(options: RunOptions) -> ScenarioReport:
 
 
 # --------------------------------------------------------------------------------------------
-# arm-impedance-learning: seed 004 §4.3, trials against an unknown mass–spring–damper plate
+# arm-impedance-learning: seed 004 §4.3, trials against an unknown mass–spring–damper environment
 # --------------------------------------------------------------------------------------------
 
 
@@ -256,7 +262,7 @@ class LearningSetup:
     """One impedance-learning experiment along one axis (defaults: the arm pressing down).
 
     The environment (eq. (9)) is a :class:`~sims.arm.SpringDamperEnvironment` under the tool tip:
-    M_e, C_e, G_e below, known to the simulation only. x_d(t) = depth (1 − e^{−t/τ}) into the plate, from first touch.
+    M_e, C_e, G_e below, known to the simulation only. M_d is the apparent inertia along the axis. x_d(t) = depth (1 − e^{−t/τ}) into the plate, from first touch.
     """
 
     environment_mass: float = 0.5  # M_e [kg]
@@ -323,9 +329,10 @@ def press_trial(setup: LearningSetup, profile: ImpedanceProfile, inertia: float)
 
 
 def learn_impedance(
-    setup: LearningSetup, trial: Callable[[ImpedanceProfile], Trial], *, direction: float | None = None, progress=None
+    setup: LearningSetup, trial: Callable[[ImpedanceProfile], Trial], *, sign: float = 1.0, progress=None
 ) -> tuple[list[ImpedanceProfile], list[Trial], list[float]]:
-    """Trials k = 1 … N with eq. (19) between them: the profiles used, the trials, the costs."""
+    """Trials k = 1 … N with eq. (19) between them (``sign=-1``: the update flipped): the
+    profiles used, the trials, the costs."""
     learner = setup.learner()
     samples = int(round(setup.trial_length / PERIOD))
     profile = ImpedanceProfile.constant(setup.initial_damping, setup.initial_stiffness, samples)
@@ -337,7 +344,7 @@ def learn_impedance(
         profiles.append(profile)
         trials.append(result)
         costs.append(learner.cost(result.record))
-        profile = learner.update(profile, result.record, direction=direction)
+        profile = learner.update(profile, result.record, sign=sign)
     return profiles, trials, costs
 
 
@@ -379,18 +386,18 @@ def ideal_trial(setup: LearningSetup, profile: ImpedanceProfile, inertia: float 
 
 
 @register(
-    "arm-impedance-learning", "Seed 004 §4.3: trial after trial against an unknown mass–spring–damper plate, learning C_d(t), G_d(t) by eq. (19)"
+    "arm-impedance-learning",
+    "Seed 004 §4.3: trial after trial against an unknown mass–spring–damper environment, learning C_d(t), G_d(t) by eq. (19)",
 )
 def run_arm_impedance_learning(options: RunOptions) -> ScenarioReport:
     report = ScenarioReport("arm-impedance-learning")
     setup = LearningSetup()
-    inertia = float(make_controller("observer").null_space.dynamics.task_inertia[2, 2])  # M_d = Λ_zz at HOME (Remark 1)
+    # M_d: the apparent inertia along z at HOME (Remark 1), 1 / (e_zᵀ Λ⁻¹ e_z) with Λ⁻¹ = J M⁻¹ Jᵀ
+    inertia = 1.0 / float(np.linalg.inv(make_controller("observer").null_space.dynamics.task_inertia)[2, 2])
     options.progress.start("impedance learning on the arm")
     profiles, trials, costs = learn_impedance(setup, lambda profile: press_trial(setup, profile, inertia), progress=options.progress)
-    options.progress.start("seed 004 §4.3.1 (1-D, both signs)")
-    paper = {
-        sign: learn_impedance(PAPER_SIMULATION, lambda profile: ideal_trial(PAPER_SIMULATION, profile), direction=sign)[2] for sign in (-1.0, 1.0)
-    }
+    options.progress.start("seed 004 §4.3.1 (1-D, the law and its sign flipped)")
+    paper = {sign: learn_impedance(PAPER_SIMULATION, lambda profile: ideal_trial(PAPER_SIMULATION, profile), sign=sign)[2] for sign in (1.0, -1.0)}
     report.metrics += [
         Metric.reported("cost_first", costs[0], "1"),
         Metric.reported("cost_last", costs[-1], "1"),
@@ -398,8 +405,8 @@ def run_arm_impedance_learning(options: RunOptions) -> ScenarioReport:
         Metric.equal("cost_increases", float(np.count_nonzero(np.diff(costs) > 0)), 0.0),
         Metric.reported("force_final_first_N", trials[0].force[-1], "N"),
         Metric.reported("force_final_last_N", trials[-1].force[-1], "N"),
-        Metric.at_most("paper_sim_cost_decrease_ratio", paper[-1.0][-1] / paper[-1.0][0], 0.5, "1"),
-        Metric.reported("paper_sim_printed_sign_cost_ratio", paper[1.0][-1] / paper[1.0][0], "1"),
+        Metric.at_most("paper_sim_cost_decrease_ratio", paper[1.0][-1] / paper[1.0][0], 0.5, "1"),
+        Metric.reported("paper_sim_flipped_sign_cost_ratio", paper[-1.0][-1] / paper[-1.0][0], "1"),
     ]
     rows = tuple(
         (
@@ -415,7 +422,7 @@ def run_arm_impedance_learning(options: RunOptions) -> ScenarioReport:
     )
     report.tables.append(
         Table(
-            f"the arm, {setup.iterations} trials of {setup.trial_length:g} s (M_d = Λ_zz = {inertia:.2f} kg)",
+            f"the arm, {setup.iterations} trials of {setup.trial_length:g} s (M_d = 1/(Λ⁻¹)_zz = {inertia:.2f} kg)",
             ("trial", "cost_rms_theta", "force_max_N", "force_end_N", "x_r_end_mm", "G_d_mean_N_per_m", "C_d_mean_Ns_per_m"),
             rows,
         )
@@ -423,16 +430,17 @@ def run_arm_impedance_learning(options: RunOptions) -> ScenarioReport:
     report.tables.append(
         Table(
             "seed 004 §4.3.1 reproduced (ideal tracking, M_e = 0, C_e = 1, G_e = 10, 30 iterations)",
-            ("rates", "cost_first", "cost_last", "ratio"),
+            ("update", "cost_first", "cost_last", "ratio"),
             (
-                ("signed by Lemma 1 (λ𝒞ℬ > 0)", f"{paper[-1.0][0]:.3f}", f"{paper[-1.0][-1]:.3f}", f"{paper[-1.0][-1] / paper[-1.0][0]:.3f}"),
-                ("positive, as printed", f"{paper[1.0][0]:.3f}", f"{paper[1.0][-1]:.3f}", f"{paper[1.0][-1] / paper[1.0][0]:.3f}"),
+                ("eq. (19), α > 0 (Lemma 1: 𝒞ℬ = 3 > 0)", f"{paper[1.0][0]:.3f}", f"{paper[1.0][-1]:.3f}", f"{paper[1.0][-1] / paper[1.0][0]:.3f}"),
+                ("sign flipped", f"{paper[-1.0][0]:.3f}", f"{paper[-1.0][-1]:.3f}", f"{paper[-1.0][-1] / paper[-1.0][0]:.3f}"),
             ),
         )
     )
     report.notes.append(
         "the learned impedance softens (G_d falls) and the contact force falls: with f_d = 0 the cost rewards giving way."
-        " Seed 004 describes G_d rising and the force settling near 2 N in §4.3.1, which its own cost does not reward under either sign; its cost ratio (about 1/5) is close to ours."
+        " Seed 004 describes G_d rising and the force settling near 2 N in §4.3.1; its own law and cost, run here on its own numbers, make G_d fall (10 → about 1)"
+        " and the force vanish, while the cost falls to about a quarter (the paper: about a fifth)."
     )
     _record_learning(options.recorder, profiles, trials, costs)
     _plot_learning(options.plot, profiles, trials, costs)
