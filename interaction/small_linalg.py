@@ -36,10 +36,9 @@ def cholesky(matrix, lower_triangle):
 
 
 @numba.njit(cache=True)
-def cho_solve(factor, rhs):
-    """Solve L Lᵀ X = B for a matrix B (n × k)."""
-    n, k = rhs.shape
-    out = rhs.copy()
+def cho_solve_in_place(factor, out):
+    """Overwrite B (n × k) with the solution X of L Lᵀ X = B."""
+    n, k = out.shape
     for c in range(k):
         for i in range(n):
             total = out[i, c]
@@ -51,6 +50,13 @@ def cho_solve(factor, rhs):
             for j in range(i + 1, n):
                 total -= factor[j, i] * out[j, c]
             out[i, c] = total / factor[i, i]
+
+
+@numba.njit(cache=True)
+def cho_solve(factor, rhs):
+    """Solve L Lᵀ X = B for a matrix B (n × k)."""
+    out = rhs.copy()
+    cho_solve_in_place(factor, out)
     return out
 
 
@@ -158,35 +164,17 @@ def full(upper):
 @numba.njit(cache=True)
 def cho_inverse(factor, out):
     """(L Lᵀ)⁻¹ written into ``out``."""
-    n = factor.shape[0]
-    for c in range(n):
-        for i in range(n):
-            total = 1.0 if i == c else 0.0
-            for j in range(i):
-                total -= factor[i, j] * out[j, c]
-            out[i, c] = total / factor[i, i]
-        for i in range(n - 1, -1, -1):
-            total = out[i, c]
-            for j in range(i + 1, n):
-                total -= factor[j, i] * out[j, c]
-            out[i, c] = total / factor[i, i]
+    out[:, :] = 0.0
+    for i in range(out.shape[0]):
+        out[i, i] = 1.0
+    cho_solve_in_place(factor, out)
 
 
 @numba.njit(cache=True)
 def cho_solve_transposed_into(factor, matrix, out):
     """(L Lᵀ)⁻¹ Aᵀ written into ``out`` (A is k × n, out n × k)."""
-    n, k = out.shape
-    for c in range(k):
-        for i in range(n):
-            total = matrix[c, i]
-            for j in range(i):
-                total -= factor[i, j] * out[j, c]
-            out[i, c] = total / factor[i, i]
-        for i in range(n - 1, -1, -1):
-            total = out[i, c]
-            for j in range(i + 1, n):
-                total -= factor[j, i] * out[j, c]
-            out[i, c] = total / factor[i, i]
+    out[:, :] = matrix.T
+    cho_solve_in_place(factor, out)
 
 
 @numba.njit(cache=True)
