@@ -80,11 +80,6 @@ class NullSpaceBasis:
         best = min(itertools.combinations(range(n), m), key=lambda columns: np.linalg.cond(jacobian[:, columns]))
         return cls(best, n, **options)
 
-    @property
-    def dimension(self) -> int:
-        """r = n − m."""
-        return len(self.redundant)
-
     def basis(self, jacobian: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
         """Z (n × r) with JZ = 0, and the LU factors of J_a (for :meth:`rate`)."""
         if jacobian.shape != (len(self.independent), self.joints):
