@@ -110,15 +110,11 @@ class TorqueLimits:
         object.__setattr__(self, "_lower", -bounds)
 
     def apply(self, torque: np.ndarray, velocity: np.ndarray) -> tuple[np.ndarray, Limited]:
-        """Return the clipped torque and ``Limited.TORQUE`` if any joint was clipped."""
+        """Return the clipped torque and ``Limited.TORQUE`` if any joint was clipped (a clip returns
+        each entry bit for bit or a bound, so comparing the bytes is exact, and cheaper than
+        ``(a != b).any()``)."""
         clipped = np.minimum(np.maximum(torque, self._lower), self.max_abs)
-        return clipped, Limited.TORQUE if clip_acted(clipped, torque) else Limited.NONE
-
-
-def clip_acted(clipped: np.ndarray, original: np.ndarray) -> bool:
-    """True if a clip changed any entry. A clip returns each entry bit for bit or replaces it by
-    a bound, so comparing the bytes is exact, and 5× cheaper than ``(a != b).any()``."""
-    return clipped.tobytes() != original.tobytes()
+        return clipped, Limited.TORQUE if clipped.tobytes() != torque.tobytes() else Limited.NONE
 
 
 NO_WRENCH_LIMITS = WrenchLimits()
