@@ -12,7 +12,7 @@ from pathlib import Path
 import click
 
 from sims import scenarios as registry
-from sims.tooling.arguments import FiniteFloat, MavlinkAddress, OutputFile, ZenohLocator
+from sims.tooling.arguments import CpuList, FiniteFloat, MavlinkAddress, OutputFile, ZenohLocator
 from sims.tooling.plots import series_figure
 from sims.tooling.progress import SILENT, Progress
 from sims.tooling.recording import Recorder
@@ -136,6 +136,13 @@ def _serve(bridge, listening: str, max_wall_time: float | None) -> None:
 
 _SCENE = click.option("--scene", type=click.Choice(["open", "wall"]), default="open", show_default=True, help="Open air, or a wall at x = 2 m.")
 _MAX_WALL_TIME = click.option("--max-wall-time", type=FiniteFloat(min=0.0, min_open=True), default=None, help="Stop after this many seconds of wall time.")
+_DELAY_TICKS = click.option(
+    "--delay-ticks",
+    type=click.IntRange(1, 1000),
+    default=1,
+    show_default=True,
+    help="Actuation delay d [periods]: the command answering state k is applied over period k + d (1: the timing contract; more adds a known delay).",
+)
 _OWNER_GRACE = click.option(
     "--owner-grace", type=FiniteFloat(min=0.0), default=1.0, show_default=True, help="A silent controller whose token lives keeps the plant this long past its deadline [s]."
 )
@@ -210,6 +217,14 @@ def _zenoh_options(default_endpoint_role: str, default_robot: str = "arm"):
                 click.option("--user", default=None, help="Zenoh user/password authentication: user name."),
                 click.option("--password", default=None, help="Zenoh user/password authentication: password."),
                 click.option("--low-latency", is_flag=True, help="Zenoh's low-latency transport, QoS off (both sides must agree)."),
+                click.option(
+                    "--sched-fifo",
+                    type=click.IntRange(0, 99),
+                    default=50,
+                    show_default=True,
+                    help="Run the loop and the Zenoh session's threads under SCHED_FIFO at this priority where the host permits it (Linux, CAP_SYS_NICE; else a warning and ordinary scheduling); 0: ordinary scheduling.",
+                ),
+                click.option("--cpus", type=CpuList(), default=None, help="Pin the process to these CPUs (comma-separated, e.g. 1 or 0,1)."),
                 click.option("--namespace", default="interaction", show_default=True, help="First chunk of every key expression."),
                 click.option("--robot", default=default_robot, show_default=True, help="Robot name in the key expressions."),
             ]
@@ -220,7 +235,7 @@ def _zenoh_options(default_endpoint_role: str, default_robot: str = "arm"):
     return decorate
 
 
-def _link(default_endpoint_role: str, config_file, mode, listen, connect, user, password, low_latency, namespace, robot):
+def _link(default_endpoint_role: str, config_file, mode, listen, connect, user, password, low_latency, sched_fifo, cpus, namespace, robot):
     from interaction.errors import ConfigurationError
     from links.zenoh.endpoint import LinkEndpoint
     from links.zenoh.keys import RobotKeys
@@ -232,6 +247,11 @@ def _link(default_endpoint_role: str, config_file, mode, listen, connect, user, 
         # learn of it by gossip (a monitor querying its params) can reach it: peers do not route.
         listen, connect = (default, ()) if default_endpoint_role == "listen" else (("tcp/127.0.0.1:0",), default)
     options = SessionOptions(mode=mode, listen=tuple(listen), connect=tuple(connect), config_file=config_file, user=user, password=password, low_latency=low_latency)
+    if sched_fifo or cpus is not None:  # before the session: its threads inherit the policy
+        from links.realtime import apply_scheduling
+
+        for refusal in apply_scheduling(sched_fifo or None, cpus).refused:
+            click.echo(f"warning: {refusal}", err=True)
     try:
         return LinkEndpoint(options, RobotKeys(namespace, robot))
     except ConfigurationError as error:
@@ -251,10 +271,11 @@ def _link(default_endpoint_role: str, config_file, mode, listen, connect, user, 
 @click.option("--duration", type=FiniteFloat(min=0.0, min_open=True), default=None, help="Stop after this many simulated seconds.")
 @_MAX_WALL_TIME
 @_OWNER_GRACE
+@_DELAY_TICKS
 @click.option("--ros2-domain", type=click.IntRange(0, 232), default=None, help="Mirror joint states, the F/T wrench and the tool pose and twist as ROS 2 CDR on rmw_zenoh's keys for this domain.")
 @click.option("--trace", type=OutputFile(".npz"), default=None, help="Write time, tool position, hand force, torque and mode per tick to this .npz.")
 def arm_server_command(
-    rate, torque_deadline, servo_deadline, torque_rate_limit, servo_speed_limit, servo_accel_limit, hand, wait_for_controller, duration, max_wall_time, owner_grace, ros2_domain, trace, **link
+    rate, torque_deadline, servo_deadline, torque_rate_limit, servo_speed_limit, servo_accel_limit, hand, wait_for_controller, duration, max_wall_time, owner_grace, delay_ticks, ros2_domain, trace, **link
 ) -> None:
     """Serve the MuJoCo arm (torque and servo interfaces, limits, deadline watchdog, one owner) over Zenoh (see sims.servers.arm_plant)."""
     import numpy as np
@@ -271,7 +292,7 @@ def arm_server_command(
     elif hand == "push":
         sim.hand = hand_push(np.array((0.0, 15.0, 0.0)))
     limits = _given(ArmLimits(), torque_rate=torque_rate_limit, servo_speed=servo_speed_limit, servo_accel=servo_accel_limit)
-    _serve_plant(ArmPlant(sim, ArmDeadlines(torque_deadline, servo_deadline), limits), endpoint, rate, ros2_domain, duration, max_wall_time, wait_for_controller, trace, owner_grace)
+    _serve_plant(ArmPlant(sim, ArmDeadlines(torque_deadline, servo_deadline), limits), endpoint, rate, ros2_domain, duration, max_wall_time, wait_for_controller, trace, owner_grace, delay_ticks)
 
 
 def _given(limits, **values):
@@ -281,12 +302,12 @@ def _given(limits, **values):
     return dataclasses.replace(limits, **{name: value for name, value in values.items() if value is not None})
 
 
-def _serve_plant(plant, endpoint, rate, ros2_domain, duration, max_wall_time, wait_for_controller, trace, owner_grace) -> None:
+def _serve_plant(plant, endpoint, rate, ros2_domain, duration, max_wall_time, wait_for_controller, trace, owner_grace, delay_ticks) -> None:
     import math
 
     from sims.servers.plant_server import PlantServer
 
-    server = PlantServer(plant, endpoint, rate_hz=rate, ros2_domain=ros2_domain, owner_grace=owner_grace)
+    server = PlantServer(plant, endpoint, rate_hz=rate, delay_ticks=delay_ticks, ros2_domain=ros2_domain, owner_grace=owner_grace)
     click.echo(f"{plant.platform}: {endpoint.keys.namespace}/{endpoint.keys.robot}/* at {rate:g} Hz, listening on {endpoint.options.listen or 'the config file'}", err=True)
     try:
         status = server.run(duration=duration or math.inf, max_wall_time=max_wall_time or math.inf, wait_for_controller=wait_for_controller)
@@ -314,10 +335,11 @@ def _serve_plant(plant, endpoint, rate, ros2_domain, duration, max_wall_time, wa
 @click.option("--duration", type=FiniteFloat(min=0.0, min_open=True), default=None, help="Stop after this many simulated seconds.")
 @_MAX_WALL_TIME
 @_OWNER_GRACE
+@_DELAY_TICKS
 @click.option("--ros2-domain", type=click.IntRange(0, 232), default=None, help="Mirror the probe's wrench, pose and twist as ROS 2 CDR on rmw_zenoh's keys for this domain.")
 @click.option("--trace", type=OutputFile(".npz"), default=None, help="Write time, body pose, probe force and mode per tick to this .npz.")
 def hex_server_command(
-    wrench_deadline, setpoint_deadline, geofence_radius, geofence_height, max_horizontal_speed, max_vertical_speed, max_accel, wait_for_controller, duration, max_wall_time, owner_grace, ros2_domain, trace, **link
+    wrench_deadline, setpoint_deadline, geofence_radius, geofence_height, max_horizontal_speed, max_vertical_speed, max_accel, wait_for_controller, duration, max_wall_time, owner_grace, delay_ticks, ros2_domain, trace, **link
 ) -> None:
     """Serve the MuJoCo hexarotor in hover (body-wrench and setpoint commands, limits, deadline watchdog, one owner) over Zenoh at 500 Hz (see sims.servers.hex_plant)."""
     from sims.rigs.hexarotor import new_sim
@@ -329,7 +351,7 @@ def hex_server_command(
         HexLimits(), geofence_radius=geofence_radius, geofence_height=geofence_height, horizontal_speed=max_horizontal_speed, vertical_speed=max_vertical_speed, accel=max_accel
     )
     plant = HexPlant(new_sim(), HexDeadlines(wrench_deadline, setpoint_deadline), limits)
-    _serve_plant(plant, endpoint, 1.0 / HEX_PERIOD, ros2_domain, duration, max_wall_time, wait_for_controller, trace, owner_grace)
+    _serve_plant(plant, endpoint, 1.0 / HEX_PERIOD, ros2_domain, duration, max_wall_time, wait_for_controller, trace, owner_grace, delay_ticks)
 
 
 @main.command("controller")

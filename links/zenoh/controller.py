@@ -37,10 +37,11 @@ from typing import Callable, Protocol
 import numpy as np
 import pinocchio as pin
 
-from interaction.errors import InteractionError
+from interaction.errors import ConfigurationError, InteractionError
 from interaction.gains import ImpedanceGains
 from interaction.spatial import rotation_from_wxyz
 from interaction.types import TorqueCommand, WrenchCommand
+from links.realtime import current_scheduling
 from links.zenoh import wire
 from links.zenoh.endpoint import LinkEndpoint, PeerNotFound
 from links.zenoh.keys import stream_name
@@ -88,7 +89,10 @@ class PlatformController(Protocol):
 
 
 class ControllerFactory(Protocol):
-    def __call__(self, first_state: MeasuredState, period: float) -> PlatformController: ...
+    def __call__(self, first_state: MeasuredState, period: float, actuation_delay: float) -> PlatformController:
+        """The platform controller for a plant that applies each command ``actuation_delay`` seconds
+        after the state it answers (its timing contract: ``delay_ticks`` periods)."""
+        ...
 
 
 def measured_state(message: wire.JointStateMessage | wire.BodyStateMessage) -> MeasuredState:
@@ -108,6 +112,20 @@ def command_payload(command: PlatformCommand, stream: int, seq: int, stamp: floa
         case WrenchCommand():
             return wire.encode_body_wrench_command(stream, seq, stamp, answers, command.wrench)
     raise TypeError(f"expected a TorqueCommand, ServoReference or WrenchCommand, got {type(command).__name__}")
+
+
+def timing_contract(status: dict) -> tuple[float, float]:
+    """(period, actuation delay) [s] from a plant's status: its ``period`` and ``delay_ticks``
+    (:mod:`sims.servers.plant_server`).
+
+    Raises:
+        ConfigurationError: either missing, or outside what a plant serves (a period in
+            (0, 1] s, 1 … 1000 ticks of delay).
+    """
+    period, ticks = status.get("period"), status.get("delay_ticks")
+    if not (isinstance(period, float | int) and 0.0 < period <= 1.0 and isinstance(ticks, int) and 1 <= ticks <= 1000):
+        raise ConfigurationError(f"the plant's status gives no valid timing contract (period {period!r} s, delay_ticks {ticks!r})")
+    return float(period), ticks * float(period)
 
 
 STEP_ERRORS = (InteractionError, ArithmeticError, np.linalg.LinAlgError)
@@ -130,7 +148,8 @@ class RemoteController:
 
     Args:
         endpoint: the controller's side of the link.
-        make_controller: builds the platform controller from the first state and the period.
+        make_controller: builds the platform controller from the first state, the period and the
+            plant's actuation delay (its status's ``delay_ticks`` × ``period``).
         params: what the ``params`` queryable answers (JSON) until the controller is built; then
             it answers the controller's :meth:`PlatformController.params`.
         joints: the arm's joint count; joint states with another count are dropped as malformed.
@@ -198,19 +217,19 @@ class RemoteController:
             self.refusals += 1
             self.on_refused(str(owner))
 
-    def _step(self, message: wire.JointStateMessage | wire.BodyStateMessage, period: float):
+    def _step(self, message: wire.JointStateMessage | wire.BodyStateMessage, period: float, actuation_delay: float):
         state = measured_state(message)
         if self.controller is None:
-            self.controller = self.make_controller(state, period)
+            self.controller = self.make_controller(state, period, actuation_delay)
         return self.controller.step(state)
 
-    def _answer(self, messages: list[wire.JointStateMessage | wire.BodyStateMessage], period: float) -> None:
+    def _answer(self, messages: list[wire.JointStateMessage | wire.BodyStateMessage], period: float, actuation_delay: float) -> None:
         started = time.perf_counter()
         message = messages[-1]
         try:
             for earlier in messages[:-1]:
-                self._step(earlier, period)
-            command = self._step(message, period)
+                self._step(earlier, period, actuation_delay)
+            command = self._step(message, period, actuation_delay)
         except STEP_ERRORS:
             self.step_errors += 1
             self.controller = None
@@ -238,7 +257,7 @@ class RemoteController:
         status = self.endpoint.query_json(self.endpoint.keys.status, timeout=plant_timeout)
         if status is None:
             raise PeerNotFound("plant", self.endpoint.keys.status, plant_timeout, reply=True)
-        period = float(status["period"])
+        period, actuation_delay = timing_contract(status)
         self._status = self._status or status
         start = time.perf_counter()
         consumed = 0
@@ -260,7 +279,7 @@ class RemoteController:
                 break
             messages = self.states.take()
             if not self.refused:
-                self._answer(messages, period)
+                self._answer(messages, period, actuation_delay)
         return self.summary()
 
     def summary(self) -> dict:
@@ -274,6 +293,7 @@ class RemoteController:
             "step_errors": self.step_errors,
             "nonfinite_commands": self.nonfinite_commands,
             "states": self.states.counts(),
+            "scheduling": current_scheduling().as_json(),
             "compute_us_p50": float(np.median(compute)) if len(compute) else None,
             "compute_us_p99": float(np.percentile(compute, 99)) if len(compute) else None,
         }

@@ -88,7 +88,7 @@ class Inbox:
         self.refused_streams: dict[int, int] = {}
         self.refused = 0
         self.refusals: collections.Counter[str] = collections.Counter()
-        self._unread: collections.deque[Message] = collections.deque(maxlen=backlog)
+        self._unread: collections.deque[tuple[float, Message]] = collections.deque(maxlen=backlog)
         self.overflowed = 0
         self.tracker = SequenceTracker()
         self.malformed = 0
@@ -130,7 +130,7 @@ class Inbox:
                 self.arrival_time = self.owner_heard = time.perf_counter()
                 if self._unread.maxlen:
                     self.overflowed += len(self._unread) == self._unread.maxlen
-                    self._unread.append(message)
+                    self._unread.append((self.arrival_time, message))
                 self._latest = message
                 self._arrivals += 1
                 self._condition.notify_all()
@@ -161,6 +161,10 @@ class Inbox:
 
     def take(self) -> list[Message]:
         """The messages that arrived since the last take, oldest first (at most ``backlog``)."""
+        return [message for _, message in self.take_stamped()]
+
+    def take_stamped(self) -> list[tuple[float, Message]]:
+        """:meth:`take` with each message's arrival time (``time.perf_counter()``)."""
         with self._condition:
             unread = list(self._unread)
             self._unread.clear()

@@ -20,11 +20,13 @@ velocity and acceleration (the servo then holds position); both flag ``INVALID_M
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
 from interaction.admittance import SpatialAdmittance
+from interaction.errors import ConfigurationError
 from interaction.gains import ImpedanceGains
 from interaction.multi_priority import MultiPriorityImpedance, ProjectedNullSpaceImpedance
 from interaction.types import Fault, JointState, LawStep, PointReference, PoseReference, ToolState, TorqueCommand
@@ -110,21 +112,35 @@ class ArmAdmittanceController:
         q0: the joint position the resolved-rate reference starts from (the measured one, so the
             first reference is where the arm is: a bumpless start).
         period: control period [s].
+        actuation_delay: τ [s], how long after its state a reference is applied (a networked
+            plant's contract: d periods, :mod:`sims.servers.plant_server`). The reference is
+            predicted over τ from its own motion at constant acceleration,
+            q_r(t + τ) = q_r + q̇_r τ + ½ q̈_r τ², q̇_r(t + τ) = q̇_r + q̈_r τ, so the servo tracks the
+            admittance's present instead of its past.
+
+    Raises:
+        ConfigurationError: ``actuation_delay`` not finite, negative, or over 1 s.
     """
 
     interface = "servo"
 
-    def __init__(self, model: ArmModel, gains: ImpedanceGains, reference: PoseReference, q0: np.ndarray, *, period: float) -> None:
+    def __init__(self, model: ArmModel, gains: ImpedanceGains, reference: PoseReference, q0: np.ndarray, *, period: float, actuation_delay: float = 0.0) -> None:
+        if not (math.isfinite(actuation_delay) and 0.0 <= actuation_delay <= 1.0):
+            raise ConfigurationError(f"actuation_delay must be in [0, 1] s, got {actuation_delay!r}")
         self.task = ArmTaskSpace(model)
         self.admittance = SpatialAdmittance(gains, period=period)
         self.inner = ResolvedRate(model, q0, period=period)
         self.reference = reference
+        self.actuation_delay = float(actuation_delay)
         self._zero = np.zeros(model.nv)
 
     def step(self, measured: ArmState) -> ServoReference:
-        """One tick: the joint reference for the coming period."""
+        """One tick: the joint reference for the instant it will be applied (now + ``actuation_delay``)."""
         if not self.task.update_kinematics(measured.position, measured.velocity):
             return ServoReference(self.inner.position.copy(), self._zero, self._zero, Fault.INVALID_MEASUREMENT)
         compliant = self.admittance.step(self.task.tool_state(measured.wrench_ext_tool), self.reference)
         position, velocity, accel = self.inner.step(compliant.reference)
+        tau = self.actuation_delay
+        if tau > 0.0:
+            position, velocity = position + tau * velocity + 0.5 * tau * tau * accel, velocity + tau * accel
         return ServoReference(position, velocity, accel, compliant.fault)

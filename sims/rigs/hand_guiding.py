@@ -8,6 +8,7 @@ Shared by arm-admittance (in-process) and arm-zenoh-admittance (plant and contro
 
 from __future__ import annotations
 
+import collections
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 
 from interaction import PoseReference
-from platforms.arm.controllers import ArmAdmittanceController
+from platforms.arm.controllers import ArmAdmittanceController, ServoReference
 from platforms.arm.model import HOME
 from sims.plants.arm import ArmSim, build_arm_model
 from sims.plants.scene_recording import SceneRecording
@@ -40,23 +41,48 @@ def decay_rate(times: np.ndarray, signal: np.ndarray) -> float:
     return float(slope)
 
 
-def admittance_guidance(duration: float = 8.0, recorder=None, progress=None, *, period: float = ARM_PERIOD, plot: Path | None = None) -> AdmittanceGuidance:
-    """Hand guiding through admittance → resolved-rate IK → embedded servo; compared with the reference.
+@dataclass(frozen=True)
+class GuidedRun:
+    """One hand-guiding run, one entry per period: simulated time at its end [s], the hand's force
+    over it (world [N]), the tool tip at its end and the admittance model's (world [m],
+    :func:`admittance_response`); the start pose and the servo's natural frequency [Hz]."""
+
+    times: np.ndarray
+    forces_world: np.ndarray
+    tool_positions: np.ndarray
+    model_positions: np.ndarray
+    T_desired: pin.SE3
+    servo_hz: float
+
+    def figures(self) -> AdmittanceGuidance:
+        return admittance_figures(self.times, self.forces_world, self.tool_positions, self.T_desired, self.servo_hz, model_positions=self.model_positions)
+
+
+def guide(
+    duration: float = 8.0, recorder=None, progress=None, *, period: float = ARM_PERIOD, delay_ticks: int = 0, predict: bool = True
+) -> GuidedRun:
+    """Hand guiding through admittance → resolved-rate IK → embedded servo.
+
+    ``delay_ticks`` d: the reference computed from the state of tick k is applied over period k + d,
+    and the arm holds where it started before the first is due — a networked plant's timing
+    contract (:mod:`sims.servers.plant_server`), in one process; with ``predict`` the controller is
+    told the delay (``actuation_delay`` = d h) as the remote one is.
 
     With a ``recorder`` that writes a file, the run's 3-D scene is recorded too (:mod:`sims.plants.scene_recording`):
     the arm, the tool and desired frames, the hand's force and the F/T reading at the tool tip, and
     the admittance model's prediction of the tool (a point and its path) beside the tool's own path.
-    With a ``plot`` path, the run's figure is drawn there (:func:`plot_guidance`).
     """
     sim = ArmSim(build_arm_model(None), HOME)
     T_desired = sim.tool_tip_pose()
     sim.hand = hand_guide()
-    controller = ArmAdmittanceController(arm_model(), ARM_ADMITTANCE_GAINS, PoseReference(T_desired), HOME, period=period)
+    controller = ArmAdmittanceController(arm_model(), ARM_ADMITTANCE_GAINS, PoseReference(T_desired), HOME, period=period, actuation_delay=delay_ticks * period if predict else 0.0)
+    in_flight = collections.deque([ServoReference(HOME, np.zeros_like(HOME), np.zeros_like(HOME))] * delay_ticks)  # the hold before the first is due
     scene = SceneRecording.of(recorder, sim.model, robot="base")
     steps = int(round(duration / period))
     times, forces, positions = np.empty(steps), np.empty((steps, 3)), np.empty((steps, 3))
     for k in range(steps):
-        servo = controller.step(sim.state())
+        in_flight.append(controller.step(sim.state()))
+        servo = in_flight.popleft()
         forces[k] = sim.hand(sim.time)  # what the plant applies over this period
         sim.step_servo(servo.position, servo.velocity, period, servo.accel)
         times[k] = sim.time
@@ -76,9 +102,17 @@ def admittance_guidance(duration: float = 8.0, recorder=None, progress=None, *, 
     if scene is not None:
         for k in np.flatnonzero([scene.due(t) for t in times]):
             scene.log_point("model", times[k], model_positions[k])
+    return GuidedRun(times, forces, positions, model_positions, T_desired, sim.servo_frequency)
+
+
+def admittance_guidance(duration: float = 8.0, recorder=None, progress=None, *, period: float = ARM_PERIOD, plot: Path | None = None) -> AdmittanceGuidance:
+    """:func:`guide`'s run compared with the reference; with a ``plot`` path, its figure is drawn there
+    (:func:`plot_guidance`)."""
+    run = guide(duration, recorder, progress, period=period)
     if plot is not None:
-        plot_guidance(plot, times, positions - T_desired.translation, model_positions - T_desired.translation, forces)
-    return admittance_figures(times, forces, positions, T_desired, sim.servo_frequency, model_positions=model_positions)
+        offsets = run.tool_positions - run.T_desired.translation
+        plot_guidance(plot, run.times, offsets, run.model_positions - run.T_desired.translation, run.forces_world)
+    return run.figures()
 
 
 def plot_guidance(path: Path, times: np.ndarray, tool_offsets: np.ndarray, model_offsets: np.ndarray, hand_forces: np.ndarray) -> Path:

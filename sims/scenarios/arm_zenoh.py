@@ -2,9 +2,12 @@
 
 ``interact arm-server`` (the MuJoCo arm with its embedded servo and the guiding hand) and
 ``interact controller --law admittance`` run as children of this one, over TCP loopback, at 500 Hz
-in real time: the plant's clock does not wait for the network. The figures come from the plant's
-trace, compared with the admittance model exactly as in-process ``arm-admittance`` does, and with an
-in-process run at the same 500 Hz (the network's cost: the ratio) and at 1 kHz (the rate's cost).
+in real time: the plant's clock does not wait for the network. The plant keeps its timing contract
+(:mod:`sims.servers.plant_server`): each reference is applied one period after the state it answers,
+and the controller predicts over that period. The figures come from the plant's trace, compared with
+the admittance model exactly as in-process ``arm-admittance`` does, and with in-process runs under the
+same contract (the same one-period delay and prediction) at the same 500 Hz (the network's cost: the
+ratio, 1 when every command is on time) and at 1 kHz (the rate's cost).
 """
 
 from __future__ import annotations
@@ -19,7 +22,7 @@ import numpy as np
 
 from platforms.arm.model import HOME
 from sims.plants.arm import ArmSim, build_arm_model
-from sims.rigs.hand_guiding import AdmittanceGuidance, admittance_figures, admittance_guidance
+from sims.rigs.hand_guiding import AdmittanceGuidance, admittance_figures, guide
 from sims.rigs.tunings import ARM_PERIOD
 from sims.scenarios import RunOptions, register
 from sims.tooling.ports import free_port
@@ -29,15 +32,16 @@ from sims.tooling.report import ScenarioReport, at_most, equal, reported
 ZENOH_RATE = 500.0  # [Hz]
 
 
-def networked_admittance(duration: float = 8.0, progress=None) -> dict:
-    """Run plant and controller as two processes; the plant's trace and both summaries."""
+def networked_admittance(duration: float = 8.0, progress=None, *, scheduling: tuple[str, ...] = ()) -> dict:
+    """Run plant and controller as two processes (both with the options ``scheduling``, e.g.
+    ``("--sched-fifo", "0")`` for ordinary scheduling); the plant's trace and both summaries."""
     endpoint = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
     wall_limit = 4 * duration + 30.0
     with tempfile.TemporaryDirectory() as folder:
         trace_path = Path(folder) / "trace.npz"
-        server_arguments = ["arm-server", "--listen", endpoint, "--rate", str(ZENOH_RATE), "--hand", "guide", "--duration", str(duration)]
+        server_arguments = ["arm-server", *scheduling, "--listen", endpoint, "--rate", str(ZENOH_RATE), "--hand", "guide", "--duration", str(duration)]
         server_arguments += ["--wait-for-controller", "30", "--max-wall-time", str(wall_limit), "--trace", str(trace_path)]
-        controller_arguments = ["controller", "--connect", endpoint, "--law", "admittance", "--max-wall-time", str(wall_limit + 30)]
+        controller_arguments = ["controller", *scheduling, "--connect", endpoint, "--law", "admittance", "--max-wall-time", str(wall_limit + 30)]
         with child_process(interact_command(*server_arguments)) as server, child_process(interact_command(*controller_arguments)) as controller:
             started = time.monotonic()
             while server.poll() is None and time.monotonic() - started < wall_limit + 30:
@@ -63,6 +67,16 @@ def tracking_figures(trace: dict, period: float) -> AdmittanceGuidance:
     return admittance_figures(trace["time"], trace["hand_force"], trace["tool_position"], T_desired, 25.0)
 
 
+def _deviation_from(in_process, trace: dict) -> dict:
+    """How far the networked tool strayed from the in-process one, tick by tick (both traces hold the
+    tool at the end of each period); over the ticks up to the first that missed the contract and in all."""
+    ticks = min(len(trace["time"]), len(in_process.times))
+    deviation = np.linalg.norm(trace["tool_position"][:ticks] - in_process.tool_positions[:ticks], axis=1)
+    missed = np.flatnonzero(~trace["fresh"][1:ticks].astype(bool))  # tick 0 waits under both
+    kept = int(missed[0]) + 1 if len(missed) else ticks
+    return {"contract_kept_ticks": kept, "deviation_while_kept_m": float(np.max(deviation[:kept])), "deviation_max_m": float(np.max(deviation))}
+
+
 @dataclass(frozen=True)
 class ZenohAdmittanceFigures:
     """arm-zenoh-admittance's figures: the networked run against in-process ones, and the link's health."""
@@ -70,13 +84,13 @@ class ZenohAdmittanceFigures:
     networked: AdmittanceGuidance
     """Plant and controller over Zenoh at 500 Hz, from the plant's trace."""
     in_process_500hz: AdmittanceGuidance
-    """The same guidance in one process at 500 Hz."""
+    """The same guidance in one process at 500 Hz, under the same one-period contract."""
     in_process_1khz: AdmittanceGuidance
-    """The same guidance in one process at 1 kHz."""
+    """The same guidance in one process at 1 kHz, under the same one-period contract."""
     commands_lost: int
     """Commands the plant never received."""
     late_commands_per_1e4_ticks: float
-    """Commands that missed their period, per 10 000 plant ticks."""
+    """Commands later than the contract (not in by the period after their state), per 10 000 plant ticks."""
     held_ticks: int
     """Plant ticks on which no command came within the deadline (the arm held)."""
     round_trip_p50_ms: float
@@ -87,6 +101,19 @@ class ZenohAdmittanceFigures:
     """Median time the controller took per command."""
     states_superseded_at_controller: int
     """States the controller dropped for a newer one."""
+    plant_slipped_ms: float
+    """How long the plant's schedule slipped in all (its own process woke late; the contract held)."""
+    plant_sched_fifo: int
+    """The plant's SCHED_FIFO priority (0: ordinary scheduling: the host refused it, or it was not asked)."""
+    controller_sched_fifo: int
+    """The controller's."""
+    contract_kept_ticks: int
+    """Ticks from the start up to the first whose command was not the one due (late or held)."""
+    deviation_while_kept_m: float
+    """Largest |tool − in-process tool| (500 Hz, same contract) over those ticks: 0 up to rounding when
+    the network's timing changes nothing, as the contract promises."""
+    deviation_max_m: float
+    """Largest |tool − in-process tool| over the whole run (late commands make the runs differ)."""
 
     @property
     def rmse_ratio_vs_inprocess(self) -> float:
@@ -112,6 +139,12 @@ ZENOH_ADMITTANCE_TARGETS = (
     reported("round_trip_ms_p99", "ms", field="round_trip_p99_ms"),
     reported("controller_compute_us_p50", "µs", field="controller_compute_p50_us"),
     reported("states_superseded_at_controller", "1"),
+    reported("plant_slipped_ms", "ms"),
+    reported("plant_sched_fifo", "1"),
+    reported("controller_sched_fifo", "1"),
+    at_most("deviation_while_kept_m", 1e-9, "m"),
+    reported("contract_kept_ticks", "1"),
+    reported("deviation_max_m", "m"),
 )
 
 
@@ -122,13 +155,14 @@ def run_arm_zenoh_admittance(options: RunOptions, report: ScenarioReport) -> Non
     run = networked_admittance(duration, options.progress)
     period = 1.0 / ZENOH_RATE
     plant, trace = run["plant"], run["trace"]
+    in_process = guide(duration, period=period, delay_ticks=1)
     for name in ("tool_position", "hand_force"):
         for k in range(0, len(trace[name]), 5):
             options.recorder.log(f"arm_zenoh_admittance/{name}", float(trace["time"][k]), trace[name][k])
     figures = ZenohAdmittanceFigures(
         networked=tracking_figures(trace, period),
-        in_process_500hz=admittance_guidance(duration, period=period),
-        in_process_1khz=admittance_guidance(duration, period=ARM_PERIOD),
+        in_process_500hz=in_process.figures(),
+        in_process_1khz=guide(duration, period=ARM_PERIOD, delay_ticks=1).figures(),
         commands_lost=plant["commands"]["lost"],
         late_commands_per_1e4_ticks=1e4 * plant["late_commands"] / plant["tick"],
         held_ticks=plant["held_ticks"],
@@ -136,10 +170,15 @@ def run_arm_zenoh_admittance(options: RunOptions, report: ScenarioReport) -> Non
         round_trip_p99_ms=plant["round_trip_ms_p99"],
         controller_compute_p50_us=run["controller"]["compute_us_p50"],
         states_superseded_at_controller=run["controller"]["superseded_states"],
+        plant_slipped_ms=1e3 * plant["slipped_seconds"],
+        plant_sched_fifo=plant["scheduling"]["sched_fifo"] or 0,
+        controller_sched_fifo=run["controller"]["scheduling"]["sched_fifo"] or 0,
+        **_deviation_from(in_process, trace),
     )
     report.judge(figures, ZENOH_ADMITTANCE_TARGETS)
     report.notes.append(
-        "round trip = the plant's state leaving → the answering command arriving (plant clock); a command that misses"
-        " its period is replaced by the newest earlier one (late), and none for the deadline holds the arm."
+        "round trip = the plant's state leaving → the answering command arriving (plant clock); each command is applied"
+        " one period after its state (the contract), one later than that is late and replaced by the newest earlier one,"
+        " and none for the deadline holds the arm."
         " The 1 kHz ratio shows the cost of the rate, not of the network."
     )

@@ -1,16 +1,33 @@
 """A simulated plant behind the Zenoh link, in real time: the loop every networked stand-in shares.
 
-Each period h the server publishes the plant's state (seq k), waits for the command that answers
-seq k until the period ends, then applies one of:
+**The timing contract: a fixed actuation delay of d periods** (d = ``delay_ticks``, 1 unless an
+experiment adds a known delay). Tick k starts on the schedule t_k = t_0 + k h: the server publishes
+the plant's state (seq k), and at once applies, over the period [t_k, t_k + h], the command that
+answers state k − d. That command had d whole periods to come back (d = 1: the controller's compute
+and the two trips fit in one period), so *when* it arrived inside that window changes nothing: a run
+in which every command is on time is exactly the run of the same law in one process with the same
+delay (:func:`sims.rigs.hand_guiding.admittance_guidance` with ``delay_ticks``), and the controller,
+told d in the status, can predict over it (:class:`~platforms.arm.controllers.ArmAdmittanceController`'s
+``actuation_delay``). Physics no longer waits for the network: it runs while the controller computes.
 
-* a fresh command (it answers k);
-* the newest earlier command, if it arrived within its interface's deadline (``late_commands``);
+Every command gets at least (1 − :data:`SCHEDULE_SLACK`) h after its state actually left: when the
+server itself wakes late (its host descheduled it: a stand-in's stall that real hardware would not
+have), the schedule slips by the lateness instead of running the missed ticks back to back, which
+would leave their answers no time (``slips``, ``slipped_seconds``: the simulation's real-time factor
+dips, the contract holds).
+
+The command applied is one of:
+
+* the command due (it answers k − d: ``fresh_commands``);
+* the newest earlier command, if it arrived within its interface's deadline (``late_commands``:
+  the due one is later than d whole periods);
 * otherwise **hold**: the deadline watchdog trips (no valid command for T), the plant takes its
   own safe action (:meth:`Plant.hold`) and the status says ``hold`` until a valid command
-  arrives again.
+  arrives again. Before the first command is due (k < d) the plant holds in ``waiting``.
 
 Commands are checked at the border: one the plant refuses (:meth:`Plant.refusal`: outside its
-limits) is dropped and counted by reason, as if it had not come.
+limits) is dropped and counted by reason, as if it had not come; one that answers a state not yet
+sent is dropped and counted (``future_answers``).
 
 The plant obeys one controller, its owner: the first command stream it accepts. Commands from any
 other stream are dropped and counted (``foreign``, and per stream in the status's
@@ -20,10 +37,9 @@ is gone, or when it has been silent for its interface's deadline plus ``owner_gr
 plant is free (``owner`` null in the status) and whoever speaks next takes over (a restarted
 controller is a new stream).
 
-It runs in real time (a period's physics is computed as soon as its command is in, and the next
-state leaves when the period is over), so a late or missing controller costs what it would cost
-real hardware. Status (JSON) answers queries on ``<ns>/<robot>/status`` and is published there at
-10 Hz; with a ROS 2 domain the plant also mirrors its state as ROS 2 CDR (:mod:`links.zenoh.ros2`).
+It runs in real time: a late or missing controller costs what it would cost real hardware. Status
+(JSON) answers queries on ``<ns>/<robot>/status`` and is published there at 10 Hz; with a ROS 2
+domain the plant also mirrors its state as ROS 2 CDR (:mod:`links.zenoh.ros2`).
 """
 
 from __future__ import annotations
@@ -35,6 +51,7 @@ from typing import Protocol
 
 import numpy as np
 
+from links.realtime import current_scheduling
 from links.zenoh import wire
 from links.zenoh.endpoint import LinkEndpoint, PeerNotFound
 from links.zenoh.keys import stream_name
@@ -92,6 +109,22 @@ class Plant(Protocol):
         ...
 
 
+SEQ_MASK = 0xFFFFFFFF
+"""Seqs and ``answers`` are 32-bit on the wire (:mod:`links.zenoh.wire`): compared modulo 2³²."""
+
+SCHEDULE_SLACK = 0.1
+"""How much of a period a tick may start late (a sleep's overshoot) before the schedule slips."""
+
+MAX_DELAY_TICKS = 1000
+"""The longest actuation delay a server accepts [periods] (1 s at 1 kHz)."""
+
+
+def _ticks_after(seq: int, earlier: int) -> int:
+    """How many ticks ``seq`` is after ``earlier`` (negative: before), modulo 2³²."""
+    difference = (seq - earlier) & SEQ_MASK
+    return difference - (SEQ_MASK + 1) if difference > SEQ_MASK >> 1 else difference
+
+
 class PlantServer:
     """Serves a :class:`Plant` over a :class:`~links.zenoh.endpoint.LinkEndpoint` (see the module docstring).
 
@@ -99,24 +132,40 @@ class PlantServer:
         plant: the simulated plant.
         endpoint: the plant's side of the link.
         rate_hz: state/command rate.
+        delay_ticks: the actuation delay d: the command answering state k is applied over period k + d.
         ros2_domain: mirror the plant's state as ROS 2 CDR on this domain (None: off).
         status_rate_hz: rate of the status publication.
         owner_grace: how long past its deadline a silent owner whose token is alive keeps the plant [s].
+
+    Raises:
+        ValueError: ``delay_ticks`` not an integer in 1 … :data:`MAX_DELAY_TICKS`.
     """
 
     def __init__(
-        self, plant: Plant, endpoint: LinkEndpoint, *, rate_hz: float = 500.0, ros2_domain: int | None = None, status_rate_hz: float = 10.0, owner_grace: float = 1.0
+        self,
+        plant: Plant,
+        endpoint: LinkEndpoint,
+        *,
+        rate_hz: float = 500.0,
+        delay_ticks: int = 1,
+        ros2_domain: int | None = None,
+        status_rate_hz: float = 10.0,
+        owner_grace: float = 1.0,
     ) -> None:
+        if type(delay_ticks) is not int or not 1 <= delay_ticks <= MAX_DELAY_TICKS:
+            raise ValueError(f"delay_ticks must be an integer in 1 … {MAX_DELAY_TICKS}, got {delay_ticks!r}")
         self.plant = plant
         self.endpoint = endpoint
         self.period = 1.0 / rate_hz
+        self.delay_ticks = delay_ticks
         self.owner_grace = owner_grace
         self.status_period = 1.0 / status_rate_hz
         keys = endpoint.keys
         self._state_publisher = endpoint.publisher(keys.state)
         self._wrench_publisher = endpoint.publisher(keys.wrench)
         self._status_publisher = endpoint.session.declare_publisher(keys.status)
-        self.commands = endpoint.inbox(keys.command, plant.command_kinds, single_sender=True, joints=plant.joints, check=plant.refusal)
+        backlog = 2 * delay_ticks + 16  # every command of the d periods in flight, and a burst
+        self.commands = endpoint.inbox(keys.command, plant.command_kinds, backlog, single_sender=True, joints=plant.joints, check=plant.refusal)
         self.controller = endpoint.presence(keys.alive_controller)
         self.handovers = 0
         """Times the owner lost the plant (token gone, or silent past its deadline plus the grace)."""
@@ -125,16 +174,25 @@ class PlantServer:
         self.tick = 0
         self.fresh_commands = 0
         self.late_commands = 0
+        self.future_answers = 0
+        """Commands dropped because they answer a state not yet sent."""
         self.held_ticks = 0
         self.watchdog_trips = 0
         self.overruns = 0
+        """Ticks whose work ran past the start of the next."""
+        self.slips = 0
+        """Times the schedule slipped (a tick left later than its slack allows)."""
+        self.slipped_seconds = 0.0
         self.round_trips: list[float] = []
-        """Seconds from a state leaving to its answer arriving, one per answered tick."""
+        """Seconds from a state leaving to a command that answers it arriving, one per command received."""
         self.trace: dict[str, list] = {"time": [], "wall_time": [], "mode": [], "fresh": [], "arrived": []}
         self._wall_start = time.perf_counter()
-        self._consumed = 0  # command arrivals already looked at
+        self._published_at = np.full(backlog, -math.inf)  # ring: when state seq s left, at s mod backlog
+        self._pending: dict[int, tuple[float, wire.Message]] = {}  # (arrival, command) not yet due, by the seq it answers
+        self._last: tuple[float, wire.Message] | None = None  # the newest command that was due, with its arrival
         self._fresh = self._arrived = False
         self._chosen_at = self._wall_start
+        self._scheduling = current_scheduling().as_json()
         endpoint.serve_json(keys.status, self.status)  # once status() has everything it reads
         endpoint.declare_presence(keys.alive_plant)  # last: whoever sees it can already query and hear us
 
@@ -149,6 +207,7 @@ class PlantServer:
             "tick": self.tick,
             "time": self.plant.time,
             "period": self.period,
+            "delay_ticks": self.delay_ticks,
             **self.plant.status(),
             "controller_present": self.controller.alive,
             "owner": None if owner is None else stream_name(owner),
@@ -160,34 +219,58 @@ class PlantServer:
             "commands": commands.counts(),
             "fresh_commands": self.fresh_commands,
             "late_commands": self.late_commands,
+            "future_answers": self.future_answers,
             "held_ticks": self.held_ticks,
             "watchdog_trips": self.watchdog_trips,
             "overruns": self.overruns,
+            "slips": self.slips,
+            "slipped_seconds": self.slipped_seconds,
+            "scheduling": self._scheduling,
             "round_trip_ms_p50": float(np.median(round_trips)) if len(round_trips) else None,
             "round_trip_ms_p99": float(np.percentile(round_trips, 99)) if len(round_trips) else None,
         }
 
     def _publish_state(self) -> None:
         state, wrench = self.plant.state_payloads(self.endpoint.stream, self.tick, self.mode)
+        self._published_at[self.tick % len(self._published_at)] = time.perf_counter()
         self._state_publisher.put(state)
         self._wrench_publisher.put(wrench)
         if self.mirror is not None:
             self.plant.mirror(self.mirror)
 
-    def _command_for_this_tick(self, published_at: float, deadline: float) -> wire.Message | None:
+    def _take_commands(self) -> None:
+        """Move the commands that arrived into the pending ones; stamp their round trips."""
+        self._arrived = False
+        ring = len(self._published_at)
+        for arrival, command in self.commands.take_stamped():
+            self._arrived = True
+            age = _ticks_after(self.tick & SEQ_MASK, command.answers)
+            if age < 0 or age > self.tick:
+                self.future_answers += 1
+                continue
+            if age < ring:
+                self.round_trips.append(arrival - self._published_at[(self.tick - age) % ring])
+            self._pending[command.answers] = (arrival, command)
+
+    def _command_for_this_tick(self) -> wire.Message | None:
         """The command to apply over this period, or None for hold (see the module docstring)."""
-        k = self.tick & 0xFFFFFFFF
-        arrivals, command = self.commands.wait(self._consumed, deadline, lambda message: message.answers == k)
-        fresh = command is not None and command.answers == k and arrivals > self._consumed
-        self._arrived = arrivals > self._consumed
-        self._consumed = arrivals
-        self._fresh = fresh
+        self._take_commands()
         self._chosen_at = time.perf_counter()
-        if fresh:
+        self._fresh = False
+        if self.tick < self.delay_ticks:
+            return None  # no command is due yet: waiting
+        due = (self.tick - self.delay_ticks) & SEQ_MASK
+        ready = sorted((answers for answers in self._pending if _ticks_after(due, answers) >= 0), key=lambda answers: _ticks_after(answers, due))
+        for answers in ready:  # oldest first: the newest one due or overtaken is kept
+            self._last = self._pending.pop(answers)
+        if self._last is None:
+            return None
+        arrival, command = self._last
+        if ready and command.answers == due:
+            self._fresh = True
             self.fresh_commands += 1
-            self.round_trips.append(self.commands.arrival_time - published_at)
             return command
-        if command is not None and time.perf_counter() - self.commands.arrival_time <= self.plant.deadline(command):
+        if self._chosen_at - arrival <= self.plant.deadline(command):
             self.late_commands += 1
             return command
         return None
@@ -220,8 +303,8 @@ class PlantServer:
 
         With ``wait_for_controller`` > 0 the server first waits up to that long for the
         controller's liveliness token (declared after its subscriber, so it hears the first state),
-        and the first tick waits as long for its answer: the clock starts with the controller, so a
-        run is comparable with an in-process one. Every later tick gets one period.
+        and after tick 0 waits as long for the answer to state 0: the clock starts with the
+        controller, so a run is comparable with an in-process one. Every later tick keeps the schedule.
 
         Raises:
             PeerNotFound: no controller's liveliness token within ``wait_for_controller``.
@@ -232,21 +315,25 @@ class PlantServer:
         origin = wall_start  # the schedule: tick k's state leaves at origin + k h
         next_status = wall_start
         while self.plant.time < duration - 1e-9 and time.perf_counter() - wall_start < max_wall_time:
-            published_at = time.perf_counter()
+            started = time.perf_counter()
+            lateness = started - (origin + self.tick * self.period)
+            if lateness > SCHEDULE_SLACK * self.period:  # woke late: the next answer still gets its period
+                origin += lateness
+                self.slips += 1
+                self.slipped_seconds += lateness
             self._release_lost_owner()
             self._publish_state()
-            first = self.tick == 0 and wait_for_controller > 0
-            tick_end = origin + (self.tick + 1) * self.period
-            self._apply(self._command_for_this_tick(published_at, published_at + wait_for_controller if first else tick_end))
+            self._apply(self._command_for_this_tick())
             self._record()
+            first = self.tick == 0 and wait_for_controller > 0
             if first:
+                self.commands.wait(0, started + wait_for_controller, lambda message: message.answers == 0)
                 origin = time.perf_counter() - self.period  # the clock starts now: tick 1 leaves at once
-                tick_end = origin + self.period
-            if published_at >= next_status:
+            if started >= next_status:
                 self._status_publisher.put(json.dumps(self.status()).encode())
-                next_status = published_at + self.status_period
+                next_status = started + self.status_period
             self.tick += 1
-            remaining = tick_end - time.perf_counter()
+            remaining = origin + self.tick * self.period - time.perf_counter()
             if remaining > 0:
                 time.sleep(remaining)
             elif not first:

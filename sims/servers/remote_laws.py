@@ -80,16 +80,20 @@ class RemoteLaw:
         return self._params
 
 
-def admittance(first: MeasuredState, period: float) -> RemoteLaw:
-    """Seed 000/001 hand guiding through the arm's embedded servo (the arm-admittance gains)."""
+def admittance(first: MeasuredState, period: float, actuation_delay: float = 0.0) -> RemoteLaw:
+    """Seed 000/001 hand guiding through the arm's embedded servo (the arm-admittance gains); its
+    reference predicted over the plant's actuation delay."""
     if not isinstance(first, ArmState):
         raise LawNotForPlatform("admittance", first, expected="the arm's servo interface (an ArmState)", hint="a vehicle takes --law impedance")
-    controller = ArmAdmittanceController(arm_model(), ARM_ADMITTANCE_GAINS, PoseReference(tool_pose(first.position)), first.position, period=period)
+    controller = ArmAdmittanceController(
+        arm_model(), ARM_ADMITTANCE_GAINS, PoseReference(tool_pose(first.position)), first.position, period=period, actuation_delay=actuation_delay
+    )
     return RemoteLaw(controller, "admittance", ARM_ADMITTANCE_GAINS, ARM_TOOL_FRAME)
 
 
-def impedance(first: MeasuredState, period: float) -> RemoteLaw:
-    """Seed 000's 6-D impedance with full task-dynamics compensation, holding the current pose."""
+def impedance(first: MeasuredState, period: float, actuation_delay: float = 0.0) -> RemoteLaw:
+    """Seed 000's 6-D impedance with full task-dynamics compensation, holding the current pose.
+    The actuation delay is not predicted over: the law acts on the measured state."""
     if isinstance(first, BodyState):
         body = vehicle().body
         law = SpatialImpedance(HEX_IMPEDANCE_GAINS, formulation=Formulation.TASK_DYNAMICS)  # the allocation is the limit

@@ -84,6 +84,24 @@ class ZenohLocator(click.ParamType):
         return text
 
 
+class CpuList(click.ParamType):
+    """Comma-separated CPU numbers of this host (``0,1``), as a frozenset."""
+
+    name = "cpu list"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, frozenset):
+            return value
+        available = os.cpu_count() or 1
+        try:
+            cpus = frozenset(int(part) for part in str(value).split(","))
+        except ValueError:
+            cpus = frozenset((-1,))
+        if not cpus or min(cpus) < 0 or max(cpus) >= available:
+            self.fail(f"{value!r} is not a list of this host's CPUs (0 … {available - 1}, comma-separated)", param, ctx)
+        return cpus
+
+
 class OutputFile(click.ParamType):
     """A path to write at the end of a run: ``suffix`` required, its folder existing and writable now."""
 

@@ -190,7 +190,7 @@ def test_a_missing_plant_is_refused_with_the_key_and_the_wait(pair) -> None:
     """No plant token, then a token but no status reply: PeerNotFound (an InteractionError, a
     ConnectionError and a TimeoutError) that names the peer, the key and the time waited."""
     plant, controller = pair
-    remote = RemoteController(controller, lambda first, period: None, params={"law": "none"})
+    remote = RemoteController(controller, lambda first, period, actuation_delay: None, params={"law": "none"})
     with pytest.raises(PeerNotFound, match="no plant on test/arm/alive/plant within 0.2 s") as missing:
         remote.run(plant_timeout=0.2)
     assert (missing.value.peer, missing.value.key, missing.value.timeout, missing.value.reply) == ("plant", KEYS.alive_plant, 0.2, False)
@@ -219,7 +219,7 @@ def _factory(law: str):
     from sims.servers import remote_laws
 
     if law == "raising":
-        return lambda first, period: _RaisingOnAbsurd(remote_laws.impedance(first, period))
+        return lambda first, period, actuation_delay: _RaisingOnAbsurd(remote_laws.impedance(first, period, actuation_delay))
     return remote_laws.LAWS[law]
 
 
@@ -233,7 +233,7 @@ def test_the_remote_controller_loop_survives_wire_valid_extreme_states(pair, law
 
     plant, controller = pair
     commands = plant.inbox(KEYS.command, frozenset((wire.Kind.TORQUE_COMMAND, wire.Kind.SERVO_COMMAND)), backlog=1024, joints=6)
-    plant.serve_json(KEYS.status, lambda: {"period": 0.002, "owner": None})
+    plant.serve_json(KEYS.status, lambda: {"period": 0.002, "delay_ticks": 1, "owner": None})
     states = plant.publisher(KEYS.state)
     controllers = plant.presence(KEYS.alive_controller)
     plant.declare_presence(KEYS.alive_plant)
