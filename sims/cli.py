@@ -267,6 +267,8 @@ def _link(default_endpoint_role: str, config_file, mode, listen, connect, user, 
 @click.option("--servo-speed-limit", type=FiniteFloat(min=0.0, min_open=True), default=None, help="Refuse servo references faster than this on any joint [rad/s] (default: π).")
 @click.option("--servo-accel-limit", type=FiniteFloat(min=0.0, min_open=True), default=None, help="Refuse servo references with a larger acceleration on any joint [rad/s²] (default: 1000).")
 @click.option("--hand", type=click.Choice(["none", "guide", "push"]), default="none", show_default=True, help="A person's hand on the tool: none, arm-admittance's guiding profile, or a steady 15 N push along world y from 0.5 s.")
+@click.option("--environment", type=click.Choice(["none", "spring"]), default="none", show_default=True, help="spring: a lossless 20 kN/m spring under the tool tip (the stiff press of sims.rigs.stiff_press).")
+@click.option("--passivity", is_flag=True, help="Run the channel's passivity controller on torque commands (sims.rigs.stiff_press's α_max).")
 @click.option("--wait-for-controller", type=FiniteFloat(min=0.0), default=0.0, help="Start the clock only when the first command arrives (up to this many seconds).")
 @click.option("--duration", type=FiniteFloat(min=0.0, min_open=True), default=None, help="Stop after this many simulated seconds.")
 @_MAX_WALL_TIME
@@ -275,7 +277,7 @@ def _link(default_endpoint_role: str, config_file, mode, listen, connect, user, 
 @click.option("--ros2-domain", type=click.IntRange(0, 232), default=None, help="Mirror joint states, the F/T wrench and the tool pose and twist as ROS 2 CDR on rmw_zenoh's keys for this domain.")
 @click.option("--trace", type=OutputFile(".npz"), default=None, help="Write time, tool position, hand force, torque and mode per tick to this .npz.")
 def arm_server_command(
-    rate, torque_deadline, servo_deadline, torque_rate_limit, servo_speed_limit, servo_accel_limit, hand, wait_for_controller, duration, max_wall_time, owner_grace, delay_ticks, ros2_domain, trace, **link
+    rate, torque_deadline, servo_deadline, torque_rate_limit, servo_speed_limit, servo_accel_limit, hand, environment, passivity, wait_for_controller, duration, max_wall_time, owner_grace, delay_ticks, ros2_domain, trace, **link
 ) -> None:
     """Serve the MuJoCo arm (torque and servo interfaces, limits, deadline watchdog, one owner) over Zenoh (see sims.servers.arm_plant)."""
     import numpy as np
@@ -283,6 +285,7 @@ def arm_server_command(
     from platforms.arm.model import HOME
     from sims.plants.arm import ArmSim, build_arm_model
     from sims.rigs.hands import hand_guide, hand_push
+    from sims.rigs.stiff_press import channel_controller, press_spring
     from sims.servers.arm_plant import ArmDeadlines, ArmLimits, ArmPlant
 
     endpoint = _link("listen", **link)
@@ -291,8 +294,11 @@ def arm_server_command(
         sim.hand = hand_guide()
     elif hand == "push":
         sim.hand = hand_push(np.array((0.0, 15.0, 0.0)))
+    if environment == "spring":
+        sim.environment = press_spring(sim.tool_tip_pose())
     limits = _given(ArmLimits(), torque_rate=torque_rate_limit, servo_speed=servo_speed_limit, servo_accel=servo_accel_limit)
-    _serve_plant(ArmPlant(sim, ArmDeadlines(torque_deadline, servo_deadline), limits), endpoint, rate, ros2_domain, duration, max_wall_time, wait_for_controller, trace, owner_grace, delay_ticks)
+    channel = channel_controller(1.0 / rate) if passivity else None
+    _serve_plant(ArmPlant(sim, ArmDeadlines(torque_deadline, servo_deadline), limits, channel=channel), endpoint, rate, ros2_domain, duration, max_wall_time, wait_for_controller, trace, owner_grace, delay_ticks)
 
 
 def _given(limits, **values):
@@ -356,7 +362,12 @@ def hex_server_command(
 
 @main.command("controller")
 @_zenoh_options("connect")
-@click.option("--law", type=click.Choice(["admittance", "impedance"]), required=True, help="admittance: the arm's servo interface (hand guiding); impedance: the arm's torque interface or the hexarotor's body wrench (hold pose).")
+@click.option(
+    "--law",
+    type=click.Choice(["admittance", "impedance", "press"]),
+    required=True,
+    help="admittance: the arm's servo interface (hand guiding); impedance: the arm's torque interface or the hexarotor's body wrench (hold pose); press: the arm's torque interface, 1 cm down into what is under the tool (sims.rigs.stiff_press).",
+)
 @click.option("--plant-timeout", type=FiniteFloat(min=0.0, min_open=True), default=10.0, show_default=True, help="Give up if no plant is present within this many seconds.")
 @click.option("--when-refused", type=click.Choice(["wait", "exit"]), default="wait", show_default=True, help="When the plant obeys another controller: wait until it is free, then take over, or exit with status 3.")
 @_MAX_WALL_TIME

@@ -73,6 +73,7 @@ def all_scenarios() -> dict[str, Scenario]:
         arm_redundancy,
         arm_stiff_admittance,
         arm_zenoh,
+        arm_zenoh_delay,
         core,
         hex_variable_impedance,
         hexarotor,

@@ -5,10 +5,9 @@ machine, so the known delay is an explicit delay line of N ticks between the pla
 the law (the law's torque is applied the tick it is computed, from a state N ticks old), as
 ``arm-zenoh-delay`` would add on the network. N = 5 and 20 ticks at 1 kHz (5 and 20 ms).
 
-The law: a gravity-only 6-D impedance (PD + g, seed 000) at the tool tip, 4 kN/m and ζ = 0.1 along the
-normal, 1 kN/m and ζ = 0.7 sideways (on the arm's Λ at HOME), its Σ_d ramped 2 cm into the
-lossless 20 kN/m spring under the tip of ``arm-stiff-admittance`` (MuJoCo applies it at the tip): the
-"stiff board" of issue #18, as a spring whose energy and stiffness are exact.
+The law and the spring: :mod:`sims.rigs.stiff_press` (a gravity-only 6-D impedance at the tool tip,
+its Σ_d ramped 1 cm into a lossless 20 kN/m spring under the tip: the "stiff board" of issue #18, as a
+spring whose energy and stiffness are exact).
 A spring fed back through a delay τ: Λẍ = −K_env x − (K x + B ẋ)(t − τ), whose characteristic root
 s of Λs² + K_env + (K + Bs)e^{−sτ} = 0 grows at Re s (≈ (K sin ωτ/ω − B cos ωτ)/2Λ, kτ/2m as ωτ → 0);
 τ = (N + ½)ΔT, the torque being held over the tick, Λ = ((Λ⁻¹)_zz)⁻¹. Its prediction is reported beside
@@ -29,61 +28,34 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
-import scipy.optimize
 
-from interaction import Formulation, ImpedanceGains, SpatialImpedance
-from interaction.passivity import ChannelPassivityController
-from interaction.trajectory import GeodesicMove
 from platforms.arm.controllers import ArmTorqueController
 from platforms.arm.model import HOME
-from sims.plants.arm import ArmSim, SpringDamperEnvironment, build_arm_model
-from sims.rigs.arm import arm_model, home_dynamics
-from sims.rigs.tunings import ARM_PERIOD, ARM_SAFETY_LIMITS
+from sims.plants.arm import ArmSim, build_arm_model
+from sims.rigs.arm import arm_model
+from sims.rigs.stiff_press import (
+    DEPTH,
+    ENVIRONMENT_STIFFNESS,
+    MAX_DAMPING,
+    NORMAL_DAMPING_RATIO,
+    NORMAL_STIFFNESS,
+    RAMP,
+    channel_controller,
+    predicted_growth_rate,
+    press_law,
+    press_move,
+    press_spring,
+    static_force,
+)
+from sims.rigs.tunings import ARM_PERIOD
 from sims.scenarios import RunOptions, register
 from sims.tooling.identification import contact_growth_rate
 from sims.tooling.report import ScenarioReport, Table, at_least, at_most, reported
 
-ENVIRONMENT_STIFFNESS = 20_000.0  # K_env [N/m]
-NORMAL_STIFFNESS, NORMAL_DAMPING_RATIO = 4000.0, 0.1  # along the normal (tool z)
-SIDE_STIFFNESS, SIDE_DAMPING_RATIO = 1000.0, 0.7  # tool x, y
-ROTATION_STIFFNESS, ROTATION_DAMPING_RATIO = 5.0, 0.7  # soft: a 50 N·m/rad wrist on 0.02 kg·m² goes unstable by itself at 20 ms
-DEPTH, RAMP, DURATION = 0.01, 0.5, 2.5  # [m, s, s]
+DURATION = 2.5  # [s]
 DELAYS = (5, 20)  # [ticks] at ARM_PERIOD
-MAX_DAMPING = 15.0  # α_max [N·m·s/rad] on every joint: below the sampled damper's limit 2 min M_jj/ΔT = 40 (the last wrist joint; 60 makes it oscillate)
 ENERGY_TOLERANCE = 0.05  # [J]: what the cap leaves of a deficit until the motion can pay it
-NORMAL_AXIS = 2
 GROWTH_FLOOR = 1e-3  # [N]
-
-
-def gains() -> ImpedanceGains:
-    """Per-axis K and B = 2ζ√(K Λ_ii) on the arm's Λ at HOME (tool frame)."""
-    inertia = np.diag(home_dynamics().inertia)
-    stiffness = np.r_[SIDE_STIFFNESS, SIDE_STIFFNESS, NORMAL_STIFFNESS, np.full(3, ROTATION_STIFFNESS)]
-    ratio = np.r_[SIDE_DAMPING_RATIO, SIDE_DAMPING_RATIO, NORMAL_DAMPING_RATIO, np.full(3, ROTATION_DAMPING_RATIO)]
-    return ImpedanceGains(inertia=np.diag(inertia), damping=np.diag(2.0 * ratio * np.sqrt(stiffness * inertia)), stiffness=np.diag(stiffness))
-
-
-def static_force() -> float:
-    """K K_env d/(K + K_env) along the normal [N]."""
-    return NORMAL_STIFFNESS * ENVIRONMENT_STIFFNESS * DEPTH / (NORMAL_STIFFNESS + ENVIRONMENT_STIFFNESS)
-
-
-def predicted_growth_rate(delay_ticks: int) -> float:
-    """Re s of the root of Λs² + K_env + (K + Bs)e^{−sτ} = 0 near the undelayed mode, τ = (N + ½)ΔT [1/s]."""
-    g = gains()
-    inertia = 1.0 / float(np.linalg.inv(home_dynamics().inertia)[NORMAL_AXIS, NORMAL_AXIS])  # (Λ⁻¹)_zz⁻¹
-    k, b = float(g.stiffness[NORMAL_AXIS, NORMAL_AXIS]), float(g.damping[NORMAL_AXIS, NORMAL_AXIS])
-    tau = (delay_ticks + 0.5) * ARM_PERIOD
-
-    def residual(x: np.ndarray) -> list[float]:
-        s = complex(x[0], x[1])
-        value = inertia * s * s + ENVIRONMENT_STIFFNESS + (k + b * s) * np.exp(-s * tau)
-        return [value.real, value.imag]
-
-    omega = math.sqrt((k + ENVIRONMENT_STIFFNESS) / inertia)
-    root, _, converged, _ = scipy.optimize.fsolve(residual, [0.0, omega], full_output=True)
-    return float(root[0]) if converged == 1 else math.nan
 
 
 @dataclass(frozen=True)
@@ -109,12 +81,10 @@ def delayed_run(delay_ticks: int, passivity: bool, duration: float = DURATION, r
     """The impedance on a state ``delay_ticks`` old pressing the spring; the channel's PC on or observing only."""
     sim = ArmSim(build_arm_model(None), HOME)
     T_start = sim.tool_tip_pose()
-    into = np.array((0.0, 0.0, -1.0))
-    sim.environment = SpringDamperEnvironment(T_start.translation.copy(), into, 0.0, 0.0, ENVIRONMENT_STIFFNESS)
-    move = GeodesicMove(T_start, T_start * pin.SE3(np.eye(3), np.array((0.0, 0.0, DEPTH))), RAMP)
-    law = SpatialImpedance(gains(), formulation=Formulation.GRAVITY_ONLY, limits=ARM_SAFETY_LIMITS)
+    sim.environment = press_spring(T_start)
+    move, law = press_move(T_start), press_law()
     controller = ArmTorqueController(arm_model(), lambda tool, dynamics: law.step(tool, move.reference(sim.time), dynamics), period=ARM_PERIOD)
-    channel = ChannelPassivityController(6, period=ARM_PERIOD, max_damping=MAX_DAMPING)
+    channel = channel_controller(ARM_PERIOD)
     line: deque = deque(maxlen=delay_ticks + 1)
     steps = round(duration / ARM_PERIOD)
     columns = {name: np.zeros(steps) for name in ("time", "force", "observed_energy", "controller_energy", "damping")}

@@ -16,7 +16,12 @@ controller, status). The arm's part:
   does not jump at the trip when the arm is pushed, while whatever accelerated the arm is dropped:
   the hold then moves a joint no further than its 25 Hz critically damped servo takes to stop the
   motion at the trip, |q̇₀| / (ω e) with ω = 2π·25 rad/s, as long as the motors do not saturate;
-* ROS 2 mirror: joint states, the F/T wrench and the tool's pose and twist.
+* ROS 2 mirror: joint states, the F/T wrench and the tool's pose and twist;
+* optionally the channel's passivity controller (:class:`~interaction.passivity.ChannelPassivityController`)
+  on torque commands, before the drivers' limits: it observes the energy the delayed loop generates,
+  f·(q̇_used − q̇), with q̇_used the velocity of the state the command answers (kept here as it was
+  sent), and damps the joints while it is negative. The trace then holds the channel's books kept
+  independently of it, ΔT Σ (τ_law·q̇_used − τ_applied·q̇), and its damping.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from interaction.passivity import ChannelPassivityController
 from links.zenoh import wire
 from links.zenoh.ros2 import Ros2Mirror, joint_state_cdr, pose_stamped_cdr, twist_stamped_cdr, wrench_stamped_cdr
 from links.zenoh.wire import PlantMode, ServoCommandMessage, TorqueCommandMessage
@@ -65,8 +71,18 @@ class ArmPlant:
     command_kinds = frozenset((wire.Kind.TORQUE_COMMAND, wire.Kind.SERVO_COMMAND))
     mirror_topics = ("joint_states", "tool_wrench", "tool_pose", "tool_twist")
 
-    def __init__(self, sim: ArmSim, deadlines: ArmDeadlines = ArmDeadlines(), limits: ArmLimits = ArmLimits()) -> None:
+    VELOCITY_RING = 2048
+    """How many published states' velocities are kept for the passivity controller (beyond any delay a server takes)."""
+
+    def __init__(
+        self, sim: ArmSim, deadlines: ArmDeadlines = ArmDeadlines(), limits: ArmLimits = ArmLimits(), *, channel: ChannelPassivityController | None = None
+    ) -> None:
         self.sim = sim
+        self.channel = channel
+        self._sent_velocity = np.zeros((self.VELOCITY_RING, sim.nv_arm))
+        self.channel_energy = 0.0
+        """ΔT Σ (τ_law·q̇_used − τ_applied·q̇) over the torque commands [J] (with a channel controller)."""
+        self._damping = 0.0
         self.deadlines = deadlines
         self.limits = limits
         self.joints = sim.nv_arm
@@ -86,6 +102,7 @@ class ArmPlant:
     def state_payloads(self, stream: int, seq: int, mode: PlantMode) -> tuple[bytes, bytes]:
         sim, measured = self.sim, self.sim.state()
         self._measured = measured
+        self._sent_velocity[seq % self.VELOCITY_RING] = measured.velocity
         self._hand_at_start = np.zeros(3) if sim.hand is None else np.asarray(sim.hand(sim.time), dtype=float)  # the hand over the coming period starts here
         state = wire.encode_joint_state(stream, seq, sim.time, mode, measured.position, measured.velocity, self.applied_torque, measured.wrench_ext_tool)
         return state, wire.encode_wrench(stream, seq, sim.time, measured.wrench_ext_tool)
@@ -121,7 +138,16 @@ class ArmPlant:
 
     def apply(self, command: wire.Message, period: float) -> PlantMode:
         if isinstance(command, TorqueCommandMessage):
-            self.sim.step_torque(self._limited(command.torque, period), period)
+            torque = command.torque
+            if self.channel is not None:
+                used, now = self._sent_velocity[command.answers % self.VELOCITY_RING], self._measured.velocity
+                step = self.channel.step(torque, used, now)
+                applied = self._limited(step.force, period)
+                self.channel_energy += period * float(torque @ used - applied @ now)
+                self._damping = step.damping
+            else:
+                applied = self._limited(torque, period)
+            self.sim.step_torque(applied, period)
             mode = PlantMode.TORQUE
         else:
             self.sim.step_servo(command.position, command.velocity, period, command.accel)
@@ -155,3 +181,8 @@ class ArmPlant:
         trace.setdefault("tool_position", []).append(sim.tool_tip_pose().translation)
         trace.setdefault("hand_force", []).append(self._hand_at_start)
         trace.setdefault("torque", []).append(self.applied_torque)
+        trace.setdefault("environment_force", []).append(sim.environment_force)
+        if self.channel is not None:
+            trace.setdefault("channel_energy", []).append(self.channel_energy)
+            trace.setdefault("channel_controller_energy", []).append(self.channel.observed_energy)
+            trace.setdefault("channel_damping", []).append(self._damping)

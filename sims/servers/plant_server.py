@@ -19,11 +19,13 @@ dips, the contract holds).
 The command applied is one of:
 
 * the command due (it answers k − d: ``fresh_commands``);
-* the newest earlier command, if it arrived within its interface's deadline (``late_commands``:
-  the due one is later than d whole periods);
+* the newest earlier command, if any command arrived within its interface's deadline
+  (``late_commands``: the due one is later than d whole periods);
 * otherwise **hold**: the deadline watchdog trips (no valid command for T), the plant takes its
   own safe action (:meth:`Plant.hold`) and the status says ``hold`` until a valid command
-  arrives again. Before the first command is due (k < d) the plant holds in ``waiting``.
+  arrives again. Before the first command is due (k < d) the plant holds in ``waiting``. With a
+  delay d h longer than the deadline, the commands already in hand are applied after the controller
+  falls silent, so the hold comes d h after the last arrival.
 
 Commands are checked at the border: one the plant refuses (:meth:`Plant.refusal`: outside its
 limits) is dropped and counted by reason, as if it had not come; one that answers a state not yet
@@ -188,8 +190,8 @@ class PlantServer:
         self.trace: dict[str, list] = {"time": [], "wall_time": [], "mode": [], "fresh": [], "arrived": []}
         self._wall_start = time.perf_counter()
         self._published_at = np.full(backlog, -math.inf)  # ring: when state seq s left, at s mod backlog
-        self._pending: dict[int, tuple[float, wire.Message]] = {}  # (arrival, command) not yet due, by the seq it answers
-        self._last: tuple[float, wire.Message] | None = None  # the newest command that was due, with its arrival
+        self._pending: dict[int, wire.Message] = {}  # commands not yet due, by the seq they answer
+        self._last: wire.Message | None = None  # the newest command that was due
         self._fresh = self._arrived = False
         self._chosen_at = self._wall_start
         self._scheduling = current_scheduling().as_json()
@@ -250,7 +252,7 @@ class PlantServer:
                 continue
             if age < ring:
                 self.round_trips.append(arrival - self._published_at[(self.tick - age) % ring])
-            self._pending[command.answers] = (arrival, command)
+            self._pending[command.answers] = command
 
     def _command_for_this_tick(self) -> wire.Message | None:
         """The command to apply over this period, or None for hold (see the module docstring)."""
@@ -265,12 +267,12 @@ class PlantServer:
             self._last = self._pending.pop(answers)
         if self._last is None:
             return None
-        arrival, command = self._last
+        command = self._last
         if ready and command.answers == due:
             self._fresh = True
             self.fresh_commands += 1
             return command
-        if self._chosen_at - arrival <= self.plant.deadline(command):
+        if self._chosen_at - self.commands.arrival_time <= self.plant.deadline(command):  # the controller still speaks
             self.late_commands += 1
             return command
         return None

@@ -15,6 +15,8 @@ interface, gains, frame), a :class:`~links.zenoh.controller.PlatformController`.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pinocchio as pin
 
@@ -27,6 +29,7 @@ from platforms.arm.task_space import ArmTaskSpace
 from platforms.hexarotor.controllers import BodyState, HexWrenchController
 from sims.rigs.arm import arm_model
 from sims.rigs.hexarotor import vehicle
+from sims.rigs.stiff_press import press_law, press_move
 from sims.rigs.tunings import ARM_ADMITTANCE_GAINS, ARM_IMPEDANCE_GAINS, ARM_SAFETY_LIMITS, HEX_IMPEDANCE_GAINS
 
 
@@ -107,4 +110,16 @@ def impedance(first: MeasuredState, period: float, actuation_delay: float = 0.0)
     return RemoteLaw(controller, "impedance", ARM_IMPEDANCE_GAINS, ARM_TOOL_FRAME)
 
 
-LAWS = {"admittance": admittance, "impedance": impedance}
+def press(first: MeasuredState, period: float, actuation_delay: float = 0.0) -> RemoteLaw:
+    """The stiff press (:mod:`sims.rigs.stiff_press`): Σ_d moved 1 cm down from the current pose over
+    0.5 s, on the law's own clock (one period per state, as the plant's). The delay is not predicted
+    over: it is the delay whose effect the press shows."""
+    if not isinstance(first, ArmState):
+        raise LawNotForPlatform("press", first, expected="the arm's torque interface (an ArmState)", hint="a vehicle takes --law impedance")
+    move, law, ticks = press_move(tool_pose(first.position)), press_law(), itertools.count()
+    controller = ArmTorqueController(arm_model(), lambda tool, dynamics: law.step(tool, move.reference(next(ticks) * period), dynamics), period=period)
+    controller.torque_map.reset(first.applied_torque)
+    return RemoteLaw(controller, "press", law.gains, ARM_TOOL_FRAME)
+
+
+LAWS = {"admittance": admittance, "impedance": impedance, "press": press}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pytest
 
+from sims.rigs.stiff_press import predicted_growth_rate
 from sims.scenarios import RunOptions, arm_delayed_contact, get
 
 pytestmark = [pytest.mark.slow]
@@ -27,4 +28,4 @@ def test_5ms_is_stable_bare_while_20ms_grows() -> None:
 
 def test_single_axis_root_says_which_delays_are_unstable() -> None:
     """The delayed spring's root Re s: < 0 at 5 ms, > 0 at 20 ms, as measured (its size is not a target; the arm's coupled modes grow faster)."""
-    assert arm_delayed_contact.predicted_growth_rate(5) < 0 < arm_delayed_contact.predicted_growth_rate(20)
+    assert predicted_growth_rate(5) < 0 < predicted_growth_rate(20)

@@ -40,8 +40,8 @@ def test_recorded_series_make_one_panel_each_or_one_per_parent(tmp_path) -> None
     assert series_figure(tmp_path / "none.png", {}, title="demo") is None and not (tmp_path / "none.png").exists()
 
 
-LEFT_OUT = {"arm-zenoh-admittance", "hex-mavlink-wall", "arm-impedance-learning", "arm-ft-calibration"}
-"""The two scenarios that start processes, arm-impedance-learning, whose own figure its test draws, and
+LEFT_OUT = {"arm-zenoh-admittance", "arm-zenoh-delay", "hex-mavlink-wall", "arm-impedance-learning", "arm-ft-calibration"}
+"""The three scenarios that start processes, arm-impedance-learning, whose own figure its test draws, and
 arm-ft-calibration, whose first pose takes longer than the 0.3 s run (it records nothing before)."""
 
 
