@@ -15,6 +15,8 @@ interface, gains, frame), a :class:`~links.zenoh.controller.PlatformController`.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pinocchio as pin
 
@@ -27,6 +29,7 @@ from platforms.arm.task_space import ArmTaskSpace
 from platforms.hexarotor.controllers import BodyState, HexWrenchController
 from sims.rigs.arm import arm_model
 from sims.rigs.hexarotor import vehicle
+from sims.rigs.stiff_press import press_law, press_move
 from sims.rigs.tunings import ARM_ADMITTANCE_GAINS, ARM_IMPEDANCE_GAINS, ARM_SAFETY_LIMITS, HEX_IMPEDANCE_GAINS
 
 
@@ -80,16 +83,20 @@ class RemoteLaw:
         return self._params
 
 
-def admittance(first: MeasuredState, period: float) -> RemoteLaw:
-    """Seed 000/001 hand guiding through the arm's embedded servo (the arm-admittance gains)."""
+def admittance(first: MeasuredState, period: float, actuation_delay: float = 0.0) -> RemoteLaw:
+    """Seed 000/001 hand guiding through the arm's embedded servo (the arm-admittance gains); its
+    reference predicted over the plant's actuation delay."""
     if not isinstance(first, ArmState):
         raise LawNotForPlatform("admittance", first, expected="the arm's servo interface (an ArmState)", hint="a vehicle takes --law impedance")
-    controller = ArmAdmittanceController(arm_model(), ARM_ADMITTANCE_GAINS, PoseReference(tool_pose(first.position)), first.position, period=period)
+    controller = ArmAdmittanceController(
+        arm_model(), ARM_ADMITTANCE_GAINS, PoseReference(tool_pose(first.position)), first.position, period=period, actuation_delay=actuation_delay
+    )
     return RemoteLaw(controller, "admittance", ARM_ADMITTANCE_GAINS, ARM_TOOL_FRAME)
 
 
-def impedance(first: MeasuredState, period: float) -> RemoteLaw:
-    """Seed 000's 6-D impedance with full task-dynamics compensation, holding the current pose."""
+def impedance(first: MeasuredState, period: float, actuation_delay: float = 0.0) -> RemoteLaw:
+    """Seed 000's 6-D impedance with full task-dynamics compensation, holding the current pose.
+    The actuation delay is not predicted over: the law acts on the measured state."""
     if isinstance(first, BodyState):
         body = vehicle().body
         law = SpatialImpedance(HEX_IMPEDANCE_GAINS, formulation=Formulation.TASK_DYNAMICS)  # the allocation is the limit
@@ -103,4 +110,16 @@ def impedance(first: MeasuredState, period: float) -> RemoteLaw:
     return RemoteLaw(controller, "impedance", ARM_IMPEDANCE_GAINS, ARM_TOOL_FRAME)
 
 
-LAWS = {"admittance": admittance, "impedance": impedance}
+def press(first: MeasuredState, period: float, actuation_delay: float = 0.0) -> RemoteLaw:
+    """The stiff press (:mod:`sims.rigs.stiff_press`): Σ_d moved 1 cm down from the current pose over
+    0.5 s, on the law's own clock (one period per state, as the plant's). The delay is not predicted
+    over: it is the delay whose effect the press shows."""
+    if not isinstance(first, ArmState):
+        raise LawNotForPlatform("press", first, expected="the arm's torque interface (an ArmState)", hint="a vehicle takes --law impedance")
+    move, law, ticks = press_move(tool_pose(first.position)), press_law(), itertools.count()
+    controller = ArmTorqueController(arm_model(), lambda tool, dynamics: law.step(tool, move.reference(next(ticks) * period), dynamics), period=period)
+    controller.torque_map.reset(first.applied_torque)
+    return RemoteLaw(controller, "press", law.gains, ARM_TOOL_FRAME)
+
+
+LAWS = {"admittance": admittance, "impedance": impedance, "press": press}
