@@ -13,24 +13,27 @@ them without saturating. The observer rate Γ⁻¹ = 200 N·m/rad is ours (the p
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
+from interaction.energy import StiffnessTank
 from interaction.impedance_learning import ImpedanceLearning, ImpedanceProfile, ImpedanceReference, TrialRecord
 from interaction.multi_priority import MultiPriorityImpedance
 from interaction.types import PointReference
+from interaction.variable_impedance import TankedImpedanceReference
 from platforms.arm.model import HOME
 from sims.plants.arm import ArmSim, BodyPush, SpringDamperEnvironment, build_arm_model
 from sims.rigs.arm import VARIANTS, null_space_controller
 from sims.rigs.hands import elbow_push
 from sims.rigs.tunings import ARM_PERIOD
 from sims.scenarios import RunOptions, register
-from sims.tooling.identification import rms
+from sims.tooling.identification import relative_error, rms
 from sims.tooling.plots import Panel, save_figure
 from sims.tooling.report import ScenarioReport, Table, at_least, at_most, equal, reported
 
@@ -55,7 +58,7 @@ def run_with_push(variant: str, desired: Callable[[float], PointReference], push
     sim = ArmSim(build_arm_model(None), HOME)
     sim.body_push = push
     controller = null_space_controller(variant)
-    steps = int(round(duration / ARM_PERIOD))
+    steps = round(duration / ARM_PERIOD)
     run = HoldRun(*(np.zeros(shape) for shape in ((steps,), (steps,), (steps, 6), (steps, 3), (steps, 6), (steps, 6))))
     run.pushing = np.zeros(steps, dtype=bool)
     for k in range(steps):
@@ -325,36 +328,133 @@ class Trial:
     measured_depth: np.ndarray
     force: np.ndarray
     record: TrialRecord
+    stiffness: np.ndarray
+    """G_d applied at each tick (the profile's, or what the tank granted) [N/m]."""
+    damping: np.ndarray
+    """C_d at each tick [N·s/m]."""
+    tank_energy: np.ndarray | None = None
+    """T after each tick's stiffness change [J] (None: no tank)."""
+    tank_spilled: np.ndarray | None = None
+    """Energy the tank spilled above T_max up to each tick [J]."""
+
+    def desired_depth(self, setup: LearningSetup) -> np.ndarray:
+        """x_d at each tick [m]."""
+        return np.array([setup.desired(t)[0] for t in self.times - self.times[0]])
 
     def theta(self, setup: LearningSetup) -> np.ndarray:
         """Seed 004's θ(t) = |a (x_d − x) − b ∫e_f| with x the tool tip's depth (MuJoCo), f_d = 0."""
-        desired = np.array([setup.desired(t)[0] for t in self.times - self.times[0]])
         integral = np.concatenate(([0.0], np.cumsum(self.force)[:-1])) * ARM_PERIOD
-        return np.abs(setup.position_weight * (desired - self.measured_depth) - setup.force_weight * integral)
+        return np.abs(setup.position_weight * (self.desired_depth(setup) - self.measured_depth) - setup.force_weight * integral)
+
+    def tool_tip_port_input(self, setup: LearningSetup) -> float:
+        """Σ f_k Δ(x_d − x) over the trial with x the tool tip's depth after tick k (MuJoCo): the
+        reference model's port input as the plant saw it [J]."""
+        return float(self.force @ np.diff(self.desired_depth(setup) - self.measured_depth, prepend=0.0))
 
 
-def press_trial(setup: LearningSetup, profile: ImpedanceProfile, inertia: float) -> Trial:
+class ReferenceModel:
+    """Eq. (10)'s model for one trial, bare or with a fresh tank (:class:`~interaction.variable_impedance.TankedImpedanceReference`,
+    G_c the profile's smallest G_d), keeping the tank's energy and spill per tick."""
+
+    def __init__(self, profile: ImpedanceProfile, inertia: float, tank: Callable[[], StiffnessTank] | None) -> None:
+        steps = profile.damping.shape[0]
+        if tank is None:
+            self.reference = ImpedanceReference(inertia, profile, period=ARM_PERIOD)
+            self.tank_energy = self.tank_spilled = None
+        else:
+            self.reference = TankedImpedanceReference(inertia, profile, period=ARM_PERIOD, tank=tank(), constant_stiffness=float(profile.stiffness.min()))
+            self.tank_energy, self.tank_spilled = np.zeros(steps), np.zeros(steps)
+        self._spilled = 0.0
+
+    def step(self, k: int, force: float, desired: tuple[float, float, float]) -> tuple[float, float, float]:
+        """Tick k under f_e: (x_r, ẋ_r, ẍ_r)."""
+        reference = self.reference.step(force, desired)
+        if self.tank_energy is not None:
+            self._spilled += self.reference.last_tank_step.spilled
+            self.tank_energy[k], self.tank_spilled[k] = self.reference.last_tank_step.energy, self._spilled
+        return reference
+
+
+def press_trial(setup: LearningSetup, profile: ImpedanceProfile, inertia: float, tank: Callable[[], StiffnessTank] | None = None) -> Trial:
     """One trial on the arm: the multi-priority controller (with observer) tracks x_r, which the
-    impedance model (eq. (10)) makes from x_d and the F/T force; the face starts just touched."""
+    impedance model (eq. (10)) makes from x_d and the F/T force; the face starts just touched.
+    With ``tank`` the profile's rises above its smallest G_d are paid by a fresh tank."""
     sim = ArmSim(build_arm_model(None), HOME)
     start = sim.tool_tip_pose().translation.copy()
     down = np.array((0.0, 0.0, -1.0))
     sim.environment = SpringDamperEnvironment(start, down, setup.environment_mass, setup.environment_damping, setup.environment_stiffness)
     controller = null_space_controller("observer")
-    reference = ImpedanceReference(inertia, profile, period=ARM_PERIOD)
+    model = ReferenceModel(profile, inertia, tank)
     steps = profile.damping.shape[0]
     times, depth, measured_depth, force = np.zeros(steps), np.zeros(steps), np.zeros(steps), np.zeros(steps)
     errors, rates = np.zeros(steps), np.zeros(steps)
     for k in range(steps):
         measured = sim.state()
         pressing = -float(down @ (sim.tool_tip_pose().rotation @ measured.wrench_ext_tool[:3]))  # f_e: the tool's push on the plate along `down`
-        errors[k], rates[k], force[k] = reference.error, reference.error_rate, pressing
-        x_r, v_r, a_r = reference.step(pressing, setup.desired(sim.time))
+        errors[k], rates[k], force[k] = model.reference.error, model.reference.error_rate, pressing
+        x_r, v_r, a_r = model.step(k, pressing, setup.desired(sim.time))
         depth[k], times[k] = x_r, sim.time
         command = controller.step(measured, PointReference(start + x_r * down, v_r * down, a_r * down))
         sim.step_torque(command.torque, ARM_PERIOD)
         measured_depth[k] = float(down @ (sim.tool_tip_pose().translation - start))
-    return Trial(times, depth, measured_depth, force, TrialRecord(errors, rates, force))
+    applied = model.reference.profile  # the tanked model's holds what it applied
+    return Trial(
+        times, depth, measured_depth, force, TrialRecord(errors, rates, force), applied.stiffness.copy(), applied.damping.copy(), model.tank_energy, model.tank_spilled
+    )
+
+
+def replayed_tanked_trial(setup: LearningSetup, bare: Trial, inertia: float, tank: Callable[[], StiffnessTank]) -> Trial | None:
+    """The tanked model run on a bare trial's own forces f_e and x_d: where the tank grants the
+    trial's G_d on every tick, the tanked trial on the arm is that bare trial (same inputs to the
+    same deterministic loop), returned with the tank's books; None where the tank changes G_d, be it
+    by a rounding (G_c + (G_d − G_c) is not always G_d in floating point)."""
+    profile = ImpedanceProfile(bare.damping, bare.stiffness)
+    model = ReferenceModel(profile, inertia, tank)
+    for k, (time, force) in enumerate(zip(bare.times, bare.force)):
+        model.step(k, float(force), setup.desired(time))
+    if not np.array_equal(model.reference.profile.stiffness, bare.stiffness):
+        return None
+    return dataclasses.replace(bare, tank_energy=model.tank_energy, tank_spilled=model.tank_spilled)
+
+
+class TankedTrials:
+    """The tanked learning's trials, given the bare learning's: trial k is the bare trial k, with the
+    tank replayed on it (:func:`replayed_tanked_trial`), while the profiles are still the bare ones
+    and the tank grants them; from the first trial where it does not, each runs on the arm. The
+    replay is checked on the arm once (:meth:`check_replay`)."""
+
+    def __init__(self, setup: LearningSetup, inertia: float, bare_trials: list[Trial], tank: Callable[[], StiffnessTank]) -> None:
+        self.setup, self.inertia, self.bare_trials, self.tank = setup, inertia, bare_trials, tank
+        self.on_arm: list[int] = []
+        """The trials (from 0) run on the arm."""
+        self.replay_mismatch_m = math.nan
+        """max |x_r| difference between the last replayed trial and the same trial run on the arm with the tank [m]."""
+        self._replayed: Trial | None = None
+        self._diverged = False
+        self._index = 0
+
+    def __call__(self, profile: ImpedanceProfile) -> Trial:
+        k, self._index = self._index, self._index + 1
+        if not self._diverged and k < len(self.bare_trials) and _same_profile(profile, self.bare_trials[k]):
+            replayed = replayed_tanked_trial(self.setup, self.bare_trials[k], self.inertia, self.tank)
+            if replayed is not None:
+                self._replayed = replayed
+                return replayed
+        if not self._diverged:
+            self._diverged = True
+            self.check_replay()
+        self.on_arm.append(k)
+        return press_trial(self.setup, profile, self.inertia, self.tank)
+
+    def check_replay(self) -> None:
+        """Run the last replayed trial on the arm with the tank and keep the largest x_r difference (once)."""
+        if self._replayed is not None and math.isnan(self.replay_mismatch_m):
+            on_arm = press_trial(self.setup, ImpedanceProfile(self._replayed.damping, self._replayed.stiffness), self.inertia, self.tank)
+            self.replay_mismatch_m = float(np.max(np.abs(on_arm.reference_depth - self._replayed.reference_depth)))
+
+
+def _same_profile(profile: ImpedanceProfile, trial: Trial) -> bool:
+    return np.array_equal(profile.stiffness, trial.stiffness) and np.array_equal(profile.damping, trial.damping)
 
 
 def learn_impedance(
@@ -363,7 +463,7 @@ def learn_impedance(
     """Trials k = 1 … N with eq. (19) between them (``sign=-1``: the update flipped): the
     profiles used, the trials, the costs."""
     learner = setup.learner()
-    samples = int(round(setup.trial_length / ARM_PERIOD))
+    samples = round(setup.trial_length / ARM_PERIOD)
     profile = ImpedanceProfile.constant(setup.initial_damping, setup.initial_stiffness, samples)
     profiles, trials, costs = [], [], []
     for k in range(setup.iterations):
@@ -373,8 +473,63 @@ def learn_impedance(
         profiles.append(profile)
         trials.append(result)
         costs.append(learner.cost(result.record))
-        profile = learner.update(profile, result.record, sign=sign)
+        profile = learner.update(ImpedanceProfile(result.damping, result.stiffness), result.record, sign=sign)  # from what ran
     return profiles, trials, costs
+
+
+@dataclass(frozen=True)
+class ReferenceEnergy:
+    """The books of one trial's reference model (eq. (10), the port (f_e, ė_x)), per tick k [J].
+
+    Semi-implicit Euler, ė_{k+1} = ė_k + h ë_k, e_{k+1} = e_k + h ė_{k+1}, with G_k, C_k held over
+    tick k, gives exactly H_{k+1} − H_k = f_k Δe_k − C_k ė_k Δe_k + s_k + ½ (G_{k+1} − G_k) e_{k+1}²,
+    H = ½ M_d ė² + ½ G e²: the port's work, the damper's, the integrator's own
+    s_k = ½ G_k Δe_k² − ½ M_d Δė_k² (a held spring gives ½GΔe² more than its potential, the
+    kinetic energy is short by ½MΔė²), and the work of the stiffness changes (Kronander and
+    Billard 2016, eq. (10), ∫ ½ Ġ e² dt, sampled).
+    """
+
+    stored: np.ndarray
+    """H_k, with the stiffness applied at tick k."""
+    port_input: np.ndarray
+    """Σ_{j<k} f_j Δe_j: the work of the measured force on the model."""
+    dissipated: np.ndarray
+    """Σ_{j<k} C_j ė_j Δe_j less what the tank recycled plus what it spilled (the damper's work that left)."""
+    integrator: np.ndarray
+    """Σ_{j<k} s_j."""
+    stiffness_work: np.ndarray
+    """Σ_{j≤k} ½ (G_j − G_{j−1}) e_j², from the applied profile and e alone."""
+    tank: np.ndarray
+    """T_k (zeros without a tank)."""
+
+    @property
+    def balance(self) -> np.ndarray:
+        """H + T + D − H₀ − T₀ − E_in: ≤ 0 (up to the integrator's s) for a passive model."""
+        return self.stored + self.tank + self.dissipated - self.stored[0] - self.tank[0] - self.port_input
+
+    @property
+    def stiffness_work_rising(self) -> float:
+        """Σ of the positive ½ (G_j − G_{j−1}) e_j² over the trial: what the rises inject [J]."""
+        return float(np.sum(np.maximum(np.diff(self.stiffness_work, prepend=0.0), 0.0)))
+
+
+def reference_energy(trial: Trial, inertia: float) -> ReferenceEnergy:
+    """The reference model's books from a trial's record (e_x, ė_x, f_e, the applied C_d, G_d) and M_d."""
+    error, rate, force = trial.record.error, trial.record.error_rate, trial.record.force_error
+    step, rate_step = np.diff(error), np.diff(rate)
+    running = lambda terms: np.concatenate(([0.0], np.cumsum(terms)))  # Σ_{j<k}
+    damper = running(trial.damping[:-1] * rate[:-1] * step)
+    tank = np.zeros_like(error) if trial.tank_energy is None else trial.tank_energy
+    if trial.tank_spilled is not None:  # the tank took in max(C ė Δe, 0) of the tick before; what it spilled left
+        damper = damper - running(np.maximum(trial.damping[:-1] * rate[:-1] * step, 0.0)) + trial.tank_spilled
+    return ReferenceEnergy(
+        stored=0.5 * inertia * rate**2 + 0.5 * trial.stiffness * error**2,
+        port_input=running(force[:-1] * step),
+        dissipated=damper,
+        integrator=running(0.5 * trial.stiffness[:-1] * step**2 - 0.5 * inertia * rate_step**2),
+        stiffness_work=np.cumsum(0.5 * np.diff(trial.stiffness, prepend=trial.stiffness[0]) * error**2),
+        tank=tank,
+    )
 
 
 PAPER_SIMULATION = LearningSetup(
@@ -411,7 +566,7 @@ def ideal_trial(setup: LearningSetup, profile: ImpedanceProfile, inertia: float 
         pressing = setup.environment_damping * v_r + setup.environment_stiffness * x_r
         times[k], depth[k], force[k], errors[k], rates[k] = t, x_r, pressing, reference.error, reference.error_rate
         reference.step(pressing, desired)
-    return Trial(times, depth, depth, force, TrialRecord(errors, rates, force))
+    return Trial(times, depth, depth, force, TrialRecord(errors, rates, force), profile.stiffness, profile.damping)
 
 
 GRADIENT_WINDOWS = 4
@@ -517,6 +672,122 @@ IMPEDANCE_LEARNING_TARGETS = (
 )
 
 
+LEARNING_TANK = {"initial_energy": 1e-3, "min_energy": 2e-4, "max_energy": 1e-3, "fade_energy": 3e-4}  # [J]
+"""A fresh tank per trial, T₀ = T_max = 1 mJ: below the 2.2 mJ the last trial's rises ask for, so that it binds."""
+LEARNING_BALANCE_TOLERANCE = 1e-4  # [J]: the integrator's own Σ s_k, 6e-5 J per trial here
+
+
+@dataclass(frozen=True)
+class LearningTankFigures:
+    """arm-impedance-learning's energy figures: the reference model's books (:class:`ReferenceEnergy`),
+    bare and with the tank, over all trials."""
+
+    stiffness_work_rising_J: float
+    """Σ over the bare trials of the rises' ½ ΔG e²: what the learned stiffness injects."""
+    stiffness_work_rising_tool_tip_J: float
+    """The same sum with e = x_d − x from MuJoCo's tool tip instead of the model's."""
+    stiffness_work_net_J: float
+    """Σ over the bare trials of ∫ ½ Ġ e² (negative: the learned stiffness falls while displaced, taking energy out)."""
+    energy_gained_without_tank_J: float
+    """max over the bare trials and ticks of H + D − H₀ − E_in."""
+    books_error_without_tank_J: float
+    """max |H + D − H₀ − E_in − Σ s − Σ ½ΔG e²| bare: the books against the stiffness changes' closed form."""
+    tool_tip_port_input_rel_error: float
+    """max over the bare trials of |E_in − E_in(tool tip)| / E_in."""
+    balance_with_tank_max_J: float
+    """max over the tanked trials of H + T + D − H₀ − T₀ − E_in."""
+    unexplained_with_tank_J: float
+    """max |balance − Σ s| with the tank."""
+    tank_min_J: float
+    tank_max_J: float
+    stiffness_shortfall_max_N_per_m: float
+    """max of G_d scheduled − applied with the tank (the learner's profile against what ran)."""
+    schedule_followed_fraction: float
+    """Fraction of the tanked ticks whose G_d ran as scheduled."""
+    theta_with_tank: tuple[float, ...]
+    """RMS of the measured θ per tanked trial."""
+    theta_last_without_tank: float
+    tanked_trials_on_arm: int
+    """Tanked trials run on the arm; the others are bare trials the tank, replayed on them, did not change."""
+    replay_mismatch_m: float
+    """max |x_r| difference of a replayed trial run on the arm with the tank (:class:`TankedTrials`)."""
+
+    @property
+    def theta_decrease_ratio_with_tank(self) -> float:
+        """Last over first θ with the tank."""
+        return self.theta_with_tank[-1] / self.theta_with_tank[0]
+
+    @property
+    def theta_increases_with_tank(self) -> float:
+        """Tanked trials whose θ rose over the one before (NaN when a trial has none)."""
+        return float(np.count_nonzero(np.diff(self.theta_with_tank) > 0)) if np.all(np.isfinite(self.theta_with_tank)) else math.nan
+
+    @property
+    def theta_last_tank_over_bare(self) -> float:
+        """The last trial's θ with the tank over without (> 1: the tank slows the learning)."""
+        return self.theta_with_tank[-1] / self.theta_last_without_tank
+
+
+LEARNING_TANK_TARGETS = (
+    reported("stiffness_work_rising_J", "J"),
+    reported("stiffness_work_rising_tool_tip_J", "J"),
+    reported("stiffness_work_net_J", "J"),
+    reported("energy_gained_without_tank_J", "J"),
+    at_most("books_error_without_tank_J", 1e-9, "J"),
+    at_most("tool_tip_port_input_rel_error", 0.1, "1"),  # 4 %: the arm lags x_r by up to 1.8 mm
+    at_most("balance_with_tank_max_J", LEARNING_BALANCE_TOLERANCE, "J"),
+    at_most("unexplained_with_tank_J", 1e-9, "J"),
+    at_least("tank_min_J", LEARNING_TANK["min_energy"], "J"),
+    at_most("tank_max_J", LEARNING_TANK["max_energy"], "J"),
+    reported("stiffness_shortfall_max_N_per_m", "N/m"),
+    reported("schedule_followed_fraction", "1"),
+    at_most("theta_decrease_ratio_with_tank", 0.5, "1"),
+    equal("theta_increases_with_tank", 0.0),
+    reported("theta_last_tank_over_bare", "1"),
+    reported("tanked_trials_on_arm", "1"),
+    equal("replay_mismatch_m", 0.0, "m"),
+)
+
+
+@dataclass(frozen=True)
+class LearningRun:
+    """One learning run: per trial the profile the learner scheduled, what the trial measured, its books and θ."""
+
+    profiles: list[ImpedanceProfile]
+    trials: list[Trial]
+    books: list[ReferenceEnergy]
+    theta: tuple[float, ...]
+
+
+def learning_tank_figures(setup: LearningSetup, bare: LearningRun, tanked: LearningRun, source: TankedTrials) -> LearningTankFigures:
+    """The energy figures of a bare and a tanked learning run (its trials from ``source``)."""
+    bare_trials, bare_books, tanked_books = bare.trials, bare.books, tanked.books
+
+    def rising_at_tool_tip(trial: Trial) -> float:  # e_k = x_d(t_{k−1}) − x after tick k − 1 (e₀ = 0)
+        error = np.concatenate(([0.0], (trial.desired_depth(setup) - trial.measured_depth)[:-1]))
+        return float(np.sum(np.maximum(0.5 * np.diff(trial.stiffness, prepend=trial.stiffness[0]), 0.0) * error**2))
+
+    shortfall = np.concatenate([profile.stiffness - trial.stiffness for profile, trial in zip(tanked.profiles, tanked.trials)])
+    return LearningTankFigures(
+        stiffness_work_rising_J=sum(books.stiffness_work_rising for books in bare_books),
+        stiffness_work_rising_tool_tip_J=sum(rising_at_tool_tip(trial) for trial in bare_trials),
+        stiffness_work_net_J=sum(float(books.stiffness_work[-1]) for books in bare_books),
+        energy_gained_without_tank_J=max(float(books.balance.max()) for books in bare_books),
+        books_error_without_tank_J=max(float(np.max(np.abs(books.balance - books.integrator - books.stiffness_work))) for books in bare_books),
+        tool_tip_port_input_rel_error=max(relative_error(trial.tool_tip_port_input(setup), float(books.port_input[-1])) for trial, books in zip(bare_trials, bare_books)),
+        balance_with_tank_max_J=max(float(books.balance.max()) for books in tanked_books),
+        unexplained_with_tank_J=max(float(np.max(np.abs(books.balance - books.integrator))) for books in tanked_books),
+        tank_min_J=min(float(books.tank.min()) for books in tanked_books),
+        tank_max_J=max(float(books.tank.max()) for books in tanked_books),
+        stiffness_shortfall_max_N_per_m=float(shortfall.max()),
+        schedule_followed_fraction=float(np.mean(np.abs(shortfall) <= 1e-9)),  # G_c + (G_d − G_c) may round
+        theta_with_tank=tanked.theta,
+        theta_last_without_tank=bare.theta[-1],
+        tanked_trials_on_arm=len(source.on_arm),
+        replay_mismatch_m=source.replay_mismatch_m,
+    )
+
+
 @register(
     "arm-impedance-learning",
     "Seed 004 §4.3: trial after trial against an unknown mass–spring–damper environment, learning C_d(t), G_d(t) by eq. (19)",
@@ -530,6 +801,10 @@ def run_arm_impedance_learning(options: RunOptions, report: ScenarioReport) -> N
     options.progress.start("impedance learning on the arm")
     profiles, trials, costs = learn_impedance(setup, trial, progress=options.progress)
     theta = tuple(whole(rms(t.theta(setup))) for t in trials)
+    options.progress.start("impedance learning on the arm, the stiffness's rises paid by a tank")
+    tanked_source = TankedTrials(setup, inertia, trials, functools.partial(StiffnessTank, 1, **LEARNING_TANK))
+    tanked_profiles, tanked_trials, _ = learn_impedance(setup, tanked_source, progress=options.progress)
+    tanked_source.check_replay()
     options.progress.start("the first update against the measured gradient of θ")
     cosines = {part: whole(update_gradient_cosine(setup, trial, profiles[0], profiles[1], theta[0], part)) for part in ("damping", "stiffness")}
     options.progress.start("seed 004 §4.3.1 (1-D, the law and its sign flipped)")
@@ -548,6 +823,10 @@ def run_arm_impedance_learning(options: RunOptions, report: ScenarioReport) -> N
         paper_flipped_costs=tuple(paper[-1.0]),
     )
     report.judge(figures, IMPEDANCE_LEARNING_TARGETS)
+    bare = LearningRun(profiles, trials, [reference_energy(t, inertia) for t in trials], theta)
+    tanked = LearningRun(tanked_profiles, tanked_trials, [reference_energy(t, inertia) for t in tanked_trials], tuple(whole(rms(t.theta(setup))) for t in tanked_trials))
+    energy = learning_tank_figures(setup, bare, tanked, tanked_source)
+    report.judge(energy, LEARNING_TANK_TARGETS)
     rows = tuple(
         (
             str(k + 1),
@@ -579,13 +858,39 @@ def run_arm_impedance_learning(options: RunOptions, report: ScenarioReport) -> N
             ),
         )
     )
+    report.tables.append(
+        Table(
+            f"the reference model's books per trial, bare and with a fresh {LEARNING_TANK['max_energy'] * 1e3:g} mJ tank (G_c = the trial's smallest G_d; J)",
+            ("trial", "theta_bare", "theta_tank", "rises_bare_J", "net_bare_J", "balance_max_bare_J", "balance_max_tank_J", "tank_min_J", "G_d_shortfall_max_N_per_m"),
+            tuple(
+                (
+                    str(k + 1),
+                    f"{bare.theta[k]:.4f}",
+                    f"{tanked.theta[k]:.4f}",
+                    f"{bare.books[k].stiffness_work_rising:.2e}",
+                    f"{bare.books[k].stiffness_work[-1]:.2e}",
+                    f"{bare.books[k].balance.max():.2e}",
+                    f"{tanked.books[k].balance.max():.2e}",
+                    f"{tanked.books[k].tank.min():.2e}",
+                    f"{np.max(tanked.profiles[k].stiffness - tanked.trials[k].stiffness):.3f}",
+                )
+                for k in range(len(trials))
+            ),
+        )
+    )
+    report.notes.append(
+        "energy: the learned G_d(t) falls from 300 N/m at first touch (e = 0, free) while the tool presses in, so its changes take energy out of the"
+        " reference model (net_bare < 0); only the late rises of the last trials inject any (rises_bare). A tank pays those; T_max bounds what one"
+        " trial's rises may inject, and below T_min + T_band the rise fades (G_d shortfall)."
+    )
     report.notes.append(
         "the learned impedance softens (G_d falls) and the contact force falls: with f_d = 0 the cost rewards giving way."
         " Seed 004 describes G_d rising and the force settling near 2 N in §4.3.1; its own law and cost, run here on its own numbers, make G_d fall (10 → about 1)"
         " and the force vanish, while the cost falls to about a quarter (the paper: about a fifth)."
     )
     _record_learning(options.recorder, profiles, trials, costs)
-    _plot_learning(options.plot, profiles, trials, costs)
+    _record_learning_energy(options.recorder, bare, tanked)
+    _plot_learning(options.plot, bare, tanked, costs)
 
 
 def _record_learning(recorder, profiles: list[ImpedanceProfile], trials: list[Trial], costs: list[float]) -> None:
@@ -601,11 +906,27 @@ def _record_learning(recorder, profiles: list[ImpedanceProfile], trials: list[Tr
         recorder.log("arm_impedance_learning/cost", float(k), costs[k - 1])
 
 
-def _plot_learning(path, profiles: list[ImpedanceProfile], trials: list[Trial], costs: list[float]) -> None:
+def _record_learning_energy(recorder, bare: LearningRun, tanked: LearningRun) -> None:
+    if not recorder.enabled:
+        return
+    for k, (bare_books, tanked_books, trial) in enumerate(zip(bare.books, tanked.books, tanked.trials), start=1):
+        for i in range(0, len(trial.times), 10):
+            t = float(i * ARM_PERIOD)
+            recorder.log(f"arm_impedance_learning/energy/bare/stiffness_work_J/trial_{k:02d}", t, bare_books.stiffness_work[i])
+            recorder.log(f"arm_impedance_learning/energy/bare/balance_J/trial_{k:02d}", t, bare_books.balance[i])
+            recorder.log(f"arm_impedance_learning/energy/tank/tank_J/trial_{k:02d}", t, tanked_books.tank[i])
+            recorder.log(f"arm_impedance_learning/energy/tank/balance_J/trial_{k:02d}", t, tanked_books.balance[i])
+            recorder.log(f"arm_impedance_learning/energy/tank/stiffness_applied/trial_{k:02d}", t, trial.stiffness[i])
+
+
+def _plot_learning(path, bare: LearningRun, tanked: LearningRun, costs: list[float]) -> None:
     if path is None:
         return
+    profiles, trials = bare.profiles, bare.trials
     t = np.arange(profiles[0].damping.shape[0]) * ARM_PERIOD
-    label = lambda k: f"k = {k}"  # noqa: E731
+    label = lambda k: f"k = {k}"
+    trial_axis = np.arange(1, len(costs) + 1)
+    late = t >= 1.5  # the last trial's G_d, where it is low enough to see the tank's shortfall
     panels = [
         Panel("interaction force f_e (seed 004 Fig. 20)", "t [s]", "[N]", [(label(k), t, trial.force) for k, trial in enumerate(trials, 1)], "Blues"),
         Panel(
@@ -624,6 +945,25 @@ def _plot_learning(path, profiles: list[ImpedanceProfile], trials: list[Trial], 
             [(label(k), t, 1e3 * trial.record.error) for k, trial in enumerate(trials, 1)],
             "Blues",
         ),
-        Panel("cost: RMS of θ over the trial (Fig. 25)", "trial k", "[1]", [("cost", np.arange(1, len(costs) + 1), np.array(costs))]),
+        Panel(
+            "cost per trial (Fig. 25): learner's, and θ bare / with tank",
+            "trial k",
+            "[1]",
+            [("learner's cost", trial_axis, np.array(costs)), ("θ bare", trial_axis, np.array(bare.theta)), ("θ with tank", trial_axis, np.array(tanked.theta))],
+        ),
+        Panel("bare: work of the stiffness changes Σ ½ΔG e²", "t [s]", "[mJ]", [(label(k), t, 1e3 * books.stiffness_work) for k, books in enumerate(bare.books, 1)], "Reds"),
+        Panel("with tank: tank energy T", "t [s]", "[mJ]", [(label(k), t, 1e3 * books.tank) for k, books in enumerate(tanked.books, 1)], "Greens"),
+        Panel(
+            "last trial: H + T + D − H₀ − T₀ − E_in",
+            "t [s]",
+            "[mJ]",
+            [("bare", t, 1e3 * bare.books[-1].balance), ("with tank", t, 1e3 * tanked.books[-1].balance), ("integrator's Σ s (tank)", t, 1e3 * tanked.books[-1].integrator)],
+        ),
+        Panel(
+            "last trial: G_d scheduled and applied (t ≥ 1.5 s)",
+            "t [s]",
+            "[N/m]",
+            [("bare", t[late], trials[-1].stiffness[late]), ("tank: scheduled", t[late], tanked.profiles[-1].stiffness[late]), ("tank: applied", t[late], tanked.trials[-1].stiffness[late])],
+        ),
     ]
     save_figure(path, panels, title="arm-impedance-learning: iterations light to dark")

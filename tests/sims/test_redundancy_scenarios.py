@@ -28,8 +28,10 @@ def test_sine_tracking_under_a_push_is_better_with_the_observer() -> None:
 
 def test_impedance_learning_lowers_the_cost_and_records_every_iteration(tmp_path) -> None:
     """θ from the tool tip falls at every trial, to below half, the arm follows x_r and the first
-    update points down θ's measured gradient (arm-impedance-learning's targets); C_d and G_d of each
-    trial are in the recording (saved by the registry), and the PNG figure is written."""
+    update points down θ's measured gradient; the reference model's books match the stiffness
+    changes' Σ ½ΔG e², and with the tank they balance to the integrator's own term while θ still
+    falls (arm-impedance-learning's targets); C_d, G_d and the energies of each trial are in the
+    recording (saved by the registry), and the PNG figure is written."""
     from rerun.chunk import RrdReader
 
     record, plot = tmp_path / "learning.rrd", tmp_path / "learning.png"
@@ -40,4 +42,7 @@ def test_impedance_learning_lowers_the_cost_and_records_every_iteration(tmp_path
     for k in (1, 12):
         assert f"arm_impedance_learning/damping/trial_{k:02d}" in summary
         assert f"arm_impedance_learning/stiffness/trial_{k:02d}" in summary
+        assert f"arm_impedance_learning/energy/bare/stiffness_work_J/trial_{k:02d}" in summary
+        assert f"arm_impedance_learning/energy/tank/tank_J/trial_{k:02d}" in summary
+    assert report.metric("stiffness_shortfall_max_N_per_m").value > 0.0  # the 1 mJ tank binds in the last trials
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
