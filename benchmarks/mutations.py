@@ -121,6 +121,15 @@ MUTATIONS = (
     Mutation("channel observer: the law's and the plant's velocities swapped", "interaction/passivity.py", "generated = float(force @ (velocity_used - velocity))", "generated = float(force @ (velocity - velocity_used))", ("arm-delayed-contact",)),
     Mutation("delayed contact: the law gets the current state (no delay)", "sims/scenarios/arm_delayed_contact.py", "used = line[0]", "used = line[-1]", ("arm-delayed-contact",)),
     Mutation("hex: the tank bypassed (k_v applied as asked)", "sims/scenarios/hex_variable_impedance.py", "tank = StiffnessTank(6, **TANK) if with_tank else None", "tank = None", ("hex-variable-impedance",)),
+    Mutation(
+        "learning tank: the damper's work never refills it",
+        "interaction/variable_impedance.py",
+        "dissipated = self._damping_last * self._rate[0] * (self.error - self._error[0])",
+        "dissipated = 0.0",
+        ("arm-impedance-learning",),
+    ),
+    Mutation("learning: the tanked trials run bare (tank bypassed)", "sims/scenarios/arm_redundancy.py", "        if tank is None:\n            self.reference = ImpedanceReference(", "        if True:\n            self.reference = ImpedanceReference(", ("arm-impedance-learning",)),
+    Mutation("learning books: the integrator's ½MΔė² with its sign flipped", "sims/scenarios/arm_redundancy.py", "step**2 - 0.5 * inertia * rate_step**2", "step**2 + 0.5 * inertia * rate_step**2", ("arm-impedance-learning",)),
     Mutation("tank: refilled with twice the damper's work", "interaction/variable_impedance.py", "self.tank.step(pin.log6(H).vector, variable_stiffness_desired, self.last_dissipated)", "self.tank.step(pin.log6(H).vector, variable_stiffness_desired, 2.0 * self.last_dissipated)", ("hex-variable-impedance", "arm-variable-stiffness")),
     # --- the links ---
     Mutation(

@@ -917,6 +917,8 @@ def _record_learning_energy(recorder, bare: LearningRun, tanked: LearningRun) ->
             recorder.log(f"arm_impedance_learning/energy/tank/tank_J/trial_{k:02d}", t, tanked_books.tank[i])
             recorder.log(f"arm_impedance_learning/energy/tank/balance_J/trial_{k:02d}", t, tanked_books.balance[i])
             recorder.log(f"arm_impedance_learning/energy/tank/stiffness_applied/trial_{k:02d}", t, trial.stiffness[i])
+        recorder.log("arm_impedance_learning/theta/bare", float(k), bare.theta[k - 1])  # against the trial number, as the cost
+        recorder.log("arm_impedance_learning/theta/tank", float(k), tanked.theta[k - 1])
 
 
 def _plot_learning(path, bare: LearningRun, tanked: LearningRun, costs: list[float]) -> None:
