@@ -117,6 +117,16 @@ def shrink(path: Path, width: int = 1100, colours: int = 256) -> None:
     small.quantize(colours, method=Image.Quantize.FASTOCTREE).save(path, optimize=True)
 
 
+def plot_series(ax, series: dict, curves: tuple[tuple[str, str], ...]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Draw each (label, entity) of a run's recorded scalar series; returns entity → (times, values)."""
+    drawn = {}
+    for label, entity in curves:
+        times, values = series[entity]
+        drawn[entity] = (times, values[:, 0])
+        ax.plot(times, values[:, 0], label=label, linewidth=0.9)
+    return drawn
+
+
 def tracking_gap(run: tuple[np.ndarray, np.ndarray], baseline: tuple[np.ndarray, np.ndarray]) -> float:
     """RMS of run − baseline over the times both recorded [N]."""
     common, i, j = np.intersect1d(run[0], baseline[0], return_indices=True)
@@ -130,13 +140,11 @@ def draw(path: Path, runs: dict[str, tuple[dict, object]], costs: dict[str, tupl
     import matplotlib.pyplot as plt
 
     figure, axes = plt.subplots(2, 3, figsize=(16, 8.4))
-    series = lambda name, entity: runs[name][0][entity]
     metric = lambda name, key: runs[name][1].metric(key).value
 
+    learning = "arm-impedance-learning"
     ax = axes[0, 0]
-    for label, entity in (("scheduled (bare)", "arm_variable_stiffness/bare/stiffness_N_per_m"), ("with tank", "arm_variable_stiffness/tank/stiffness_N_per_m")):
-        t, k = series("arm-variable-stiffness", entity)
-        ax.plot(t, k[:, 0], label=label, linewidth=1.0)
+    plot_series(ax, runs["arm-variable-stiffness"][0], (("scheduled (bare)", "arm_variable_stiffness/bare/stiffness_N_per_m"), ("with tank", "arm_variable_stiffness/tank/stiffness_N_per_m")))
     ax.set(
         title=f"tank, arm-variable-stiffness: the schedule followed on\n{100 * metric('arm-variable-stiffness', 'schedule_followed_fraction'):.0f} % of ticks; bare, the loop gains {metric('arm-variable-stiffness', 'energy_gained_without_tank_J'):.1f} J",
         xlabel="t [s]",
@@ -144,44 +152,50 @@ def draw(path: Path, runs: dict[str, tuple[dict, object]], costs: dict[str, tupl
     )
 
     ax = axes[0, 1]
-    for label in ("bare", "tank"):
-        trial, theta = series("arm-impedance-learning", f"arm_impedance_learning/theta/{label}")
-        ax.plot(trial, theta[:, 0], "o-" if label == "bare" else "x--", label="without tank" if label == "bare" else "with a 1 mJ tank")
+    for label, style, legend in (("bare", "o-", "without tank"), ("tank", "x--", "with a 1 mJ tank")):
+        trial, theta = runs[learning][0][f"arm_impedance_learning/theta/{label}"]
+        ax.plot(trial, theta[:, 0], style, label=legend)
     ax.set(
-        title=f"tank, arm-impedance-learning: last θ {metric('arm-impedance-learning', 'theta_last_tank_over_bare'):.4f}× bare,\nG_d short of the schedule by ≤ {metric('arm-impedance-learning', 'stiffness_shortfall_max_N_per_m'):.1f} N/m",
+        title=f"tank, {learning}: last θ {metric(learning, 'theta_last_tank_over_bare'):.4f}× bare,\nG_d short of the schedule by ≤ {metric(learning, 'stiffness_shortfall_max_N_per_m'):.1f} N/m",
         xlabel="trial",
         ylabel="θ (RMS over the trial)",
     )
 
-    ax = axes[0, 2]
-    forces = {}
-    for label, entity in (("bare", "bare"), ("with passivity controller", "pc"), ("bare + velocity feed-forward", "feedforward")):
-        t, f = series("arm-stiff-admittance", f"arm_stiff_admittance/{entity}/force_N")
-        forces[entity] = (t, f[:, 0])
-        ax.plot(t, f[:, 0], label=label, linewidth=0.9)
-    ax.set(
-        title=f"PC, arm-stiff-admittance: {metric('arm-stiff-admittance', 'growth_rate_without_pc_per_s'):+.1f} → {metric('arm-stiff-admittance', 'growth_rate_with_pc_per_s'):+.1f} 1/s;\nforce off the feed-forward loop's by {tracking_gap(forces['pc'], forces['feedforward']):.2f} N RMS",
-        xlabel="t [s]",
-        ylabel="spring force on the tip [N]",
-    )
+    for ax, name, tool, rates, curves, gap, baseline, ylabel in (
+        (
+            axes[0, 2],
+            "arm-stiff-admittance",
+            "PC",
+            ("growth_rate_without_pc_per_s", "growth_rate_with_pc_per_s"),
+            (("bare", "bare"), ("with passivity controller", "pc"), ("bare + velocity feed-forward", "feedforward")),
+            ("pc", "feedforward"),
+            "the feed-forward loop's",
+            "spring force on the tip [N]",
+        ),
+        (
+            axes[1, 0],
+            "arm-delayed-contact",
+            "channel PC (20 ms)",
+            ("growth_rate_without_pc_20ms_per_s", "growth_rate_with_pc_20ms_per_s"),
+            (("20 ms, bare", "20ms/bare"), ("20 ms, with channel PC", "20ms/pc"), ("5 ms, bare (stable)", "5ms/bare")),
+            ("20ms/pc", "5ms/bare"),
+            "the 5 ms loop's",
+            "spring force [N]",
+        ),
+    ):
+        prefix = name.replace("-", "_") + "/"
+        forces = plot_series(ax, runs[name][0], tuple((label, f"{prefix}{entity}/force_N") for label, entity in curves))
+        gap_N = tracking_gap(forces[f"{prefix}{gap[0]}/force_N"], forces[f"{prefix}{gap[1]}/force_N"])
+        ax.set(
+            title=f"{tool}, {name}: {metric(name, rates[0]):+.1f} → {metric(name, rates[1]):+.1f} 1/s;\nforce off {baseline} by {gap_N:.2f} N RMS",
+            xlabel="t [s]",
+            ylabel=ylabel,
+        )
+    axes[1, 0].set_ylim(-5, 120)
 
-    ax = axes[1, 0]
-    forces = {}
-    for label, entity in (("20 ms, bare", "20ms/bare"), ("20 ms, with channel PC", "20ms/pc"), ("5 ms, bare (stable)", "5ms/bare")):
-        t, f = series("arm-delayed-contact", f"arm_delayed_contact/{entity}/force_N")
-        forces[entity] = (t, f[:, 0])
-        ax.plot(t, f[:, 0], label=label, linewidth=0.9)
-    ax.set(
-        title=f"channel PC, arm-delayed-contact: {metric('arm-delayed-contact', 'growth_rate_without_pc_20ms_per_s'):+.0f} → {metric('arm-delayed-contact', 'growth_rate_with_pc_20ms_per_s'):+.1f} 1/s at 20 ms;\nforce off the 5 ms loop's by {tracking_gap(forces['20ms/pc'], forces['5ms/bare']):.2f} N RMS",
-        xlabel="t [s]",
-        ylabel="spring force [N]",
-        ylim=(-5, 120),
-    )
-
+    prefix = "arm_delayed_contact/"
     ax = axes[1, 1]
-    for label, entity in (("bare", "20ms/bare"), ("with channel PC", "20ms/pc")):
-        t, energy = series("arm-delayed-contact", f"arm_delayed_contact/{entity}/observed_energy_J")
-        ax.plot(t, energy[:, 0], label=label, linewidth=0.9)
+    plot_series(ax, runs["arm-delayed-contact"][0], (("bare", prefix + "20ms/bare/observed_energy_J"), ("with channel PC", prefix + "20ms/pc/observed_energy_J")))
     ax.set(title="channel PC (20 ms): observed energy of the delay", xlabel="t [s]", ylabel="[J]", yscale="symlog")
 
     ax = axes[1, 2]
