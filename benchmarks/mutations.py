@@ -129,6 +129,13 @@ MUTATIONS = (
         ("arm-impedance-learning",),
     ),
     Mutation("learning: the tanked trials run bare (tank bypassed)", "sims/scenarios/arm_redundancy.py", "        if tank is None:\n            self.reference = ImpedanceReference(", "        if True:\n            self.reference = ImpedanceReference(", ("arm-impedance-learning",)),
+    Mutation(
+        "learning: a replayed tanked trial kept where the tank changed G_d",
+        "sims/scenarios/arm_redundancy.py",
+        "    if not np.array_equal(model.reference.profile.stiffness, bare.stiffness):\n        return None\n",
+        "",
+        ("arm-impedance-learning",),
+    ),
     Mutation("learning books: the integrator's ½MΔė² with its sign flipped", "sims/scenarios/arm_redundancy.py", "step**2 - 0.5 * inertia * rate_step**2", "step**2 + 0.5 * inertia * rate_step**2", ("arm-impedance-learning",)),
     Mutation("tank: refilled with twice the damper's work", "interaction/variable_impedance.py", "self.tank.step(pin.log6(H).vector, variable_stiffness_desired, self.last_dissipated)", "self.tank.step(pin.log6(H).vector, variable_stiffness_desired, 2.0 * self.last_dissipated)", ("hex-variable-impedance", "arm-variable-stiffness")),
     # --- the links ---
@@ -188,7 +195,7 @@ def run_scenario(copy: Path, scenario: str, timeout: float) -> Verdict:
     """``python -m sims.cli run SCENARIO --json`` in the copy."""
     environment = {**os.environ, "PYTHONPATH": str(copy), "PYTHONDONTWRITEBYTECODE": "1", "NUMBA_CACHE_DIR": str(copy / ".numba-cache")}
     try:
-        result = subprocess.run([sys.executable, "-m", "sims.cli", "run", scenario, "--json"], cwd=copy, env=environment, capture_output=True, text=True, timeout=timeout)
+        result = subprocess.run([sys.executable, "-m", "sims.cli", "run", scenario, "--json"], cwd=copy, env=environment, capture_output=True, text=True, timeout=timeout, check=False)
     except subprocess.TimeoutExpired:
         return Verdict(scenario, False, f"timed out after {timeout:g} s")
     try:
