@@ -1,4 +1,4 @@
-"""``interact``: list, run and benchmark the scenarios (headless).
+"""``interact``: list, run and benchmark the scenarios (headless), or watch one in MuJoCo's viewer (``view``).
 
 Exit codes: 0 passed, 1 a scenario failed, 2 usage error.
 """
@@ -87,6 +87,25 @@ def demo(plots: str | None) -> None:
     failed = [report.scenario for report in reports if not report.passed]
     click.echo(f"{len(reports) - len(failed)}/{len(reports)} scenarios passed" + (f"; failed: {', '.join(failed)}" if failed else ""))
     sys.exit(1 if failed else 0)
+
+
+@main.command("view")
+@click.argument("name")
+@click.option("--seconds", type=FiniteFloat(min=0.0, min_open=True), default=None, help="Close the viewer after this many seconds of wall time (default: when its window is closed).")
+def view_command(name: str, seconds: float | None) -> None:
+    """Open scenario NAME in MuJoCo's viewer, its controller in real time: push the tool or probe with the mouse (see sims.viewer)."""
+    import math
+
+    from sims import viewer
+
+    if name not in viewer.VIEWS:
+        raise click.UsageError(f"interact view shows {', '.join(viewer.VIEWS)}; got {name!r}")
+    problem = viewer.display_problem()
+    if problem is not None:
+        click.echo(f"interact view: no display to open a window on ({problem}); run it on a desktop, or under xvfb-run", err=True)
+        sys.exit(2)
+    loop = viewer.run_viewer(viewer.VIEWS[name](), seconds=seconds or math.inf, echo=click.echo)
+    click.echo(viewer.summary(loop))
 
 
 @main.command("vehicle")
