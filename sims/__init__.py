@@ -7,7 +7,8 @@
 ``vehicle``  (3)      the PX4-like stand-in vehicle over MAVLink
 ``bridges``  (3)      physics for real PX4 / ArduPilot SITL
 ``servers``  (3)      networked plants over Zenoh and the remote laws
-``scenarios`` (4)     leaves: the registered experiments; ``benchmarks`` (4) the timed hot paths
+``scenarios`` (4)     leaves: the registered experiments; ``benchmarks`` (4) the timed hot paths;
+                      ``viewer`` (4) a scenario's law live in MuJoCo's viewer
 ``cli``      (5)      the ``interact`` command
 ====================  ==========================================================================
 

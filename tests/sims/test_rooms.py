@@ -1,7 +1,7 @@
 """The rooms inside ``sims`` import downward only, and nothing but the CLI imports a scenario.
 
 Rank (see :mod:`sims`): tooling < plants < rigs < {vehicle, bridges, servers} < {scenarios,
-benchmarks} < cli. The three rooms of rank 3 do not import each other.
+benchmarks, viewer} < cli. The three rooms of rank 3 do not import each other.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import pytest
 import sims
 
 SIMS = Path(sims.__file__).resolve().parent
-RANK = {"tooling": 0, "plants": 1, "rigs": 2, "vehicle": 3, "bridges": 3, "servers": 3, "scenarios": 4, "benchmarks": 4, "cli": 5}
+RANK = {"tooling": 0, "plants": 1, "rigs": 2, "vehicle": 3, "bridges": 3, "servers": 3, "scenarios": 4, "benchmarks": 4, "viewer": 4, "cli": 5}
 
 
 def room_of(module: str) -> str | None:
@@ -91,6 +91,7 @@ def test_room_imports_only_lower_rooms(room: str) -> None:
         ("sims.bridges.px4", "import sims.servers.plant_server", "sideways"),
         ("sims.tooling.report", "from ..plants import arm", "rank 1 > 0"),
         ("sims.rigs.arm", "from sims import scenarios", "rank 4 > 2"),
+        ("sims.viewer", "from sims.scenarios.arm import impedance_pulse", "sideways"),
     ],
 )
 def test_planted_bad_imports_are_caught(module: str, source: str, expected: str) -> None:
