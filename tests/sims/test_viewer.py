@@ -293,19 +293,75 @@ def test_a_scenario_without_a_view_is_a_usage_error() -> None:
 
 
 XVFB = shutil.which("xvfb-run")
+under_xvfb = pytest.mark.skipif(not (XVFB and os.environ.get("INTERACT_VIEW_XVFB")), reason="opt-in: set INTERACT_VIEW_XVFB=1 where xvfb-run is installed")
+
+
+def run_under_xvfb(*arguments: str) -> subprocess.CompletedProcess:
+    """``python ARGUMENTS`` on a fresh Xvfb server; skips the test where none can start."""
+    command = [XVFB, "-a", "-s", "-screen 0 1024x768x24", sys.executable, *arguments]
+    result = subprocess.run(command, check=False, capture_output=True, text=True, timeout=120)
+    if "Xvfb failed to start" in result.stderr:
+        pytest.skip("no X server could start")
+    return result
 
 
 @pytest.mark.slow
 @pytest.mark.process
-@pytest.mark.skipif(not (XVFB and os.environ.get("INTERACT_VIEW_XVFB")), reason="opt-in: set INTERACT_VIEW_XVFB=1 where xvfb-run is installed")
+@under_xvfb
 def test_the_viewer_runs_under_xvfb_and_closes_when_asked() -> None:
     """`interact view arm-admittance --seconds 3` under Xvfb: prints the key map, runs near real time, exits 0."""
-    command = [XVFB, "-a", "-s", "-screen 0 1024x768x24", sys.executable, "-m", "sims.cli", "view", "arm-admittance", "--seconds", "3"]
-    result = subprocess.run(command, check=False, capture_output=True, text=True, timeout=120)
-    if "Xvfb failed to start" in result.stderr:
-        pytest.skip("no X server could start")
+    result = run_under_xvfb("-m", "sims.cli", "view", "arm-admittance", "--seconds", "3")
     assert result.returncode == 0, result.stderr
     assert "key Up: next gains preset" in result.stdout
     summary = result.stdout.strip().splitlines()[-1]
     simulated = float(summary.split(": ")[1].split(" s simulated")[0])
     assert summary.startswith("view arm-admittance:") and simulated > 1.0
+
+
+PASSIVE_VIEWER_PULL = """
+import threading, time, mujoco, mujoco.viewer, numpy as np
+from sims import viewer as V
+view = V.ArmAdmittanceView()
+loop = V.SteppingLoop(view)
+handle = mujoco.viewer.launch_passive(view.model, view.data, key_callback=loop.keys.put)
+tool = view.model.body("tool").id
+with handle.lock():  # what a double-click on the tip, then Ctrl + right drag 25 cm along y, leave in the viewer's perturbation
+    p = handle.perturb
+    p.select, p.localmass = tool, view.model.body_subtreemass[tool]
+    p.localpos[:] = (0.0, 0.0, 0.06)
+    p.refselpos[:] = view.data.xpos[tool] + view.data.xmat[tool].reshape(3, 3) @ p.localpos + (0.0, 0.25, 0.0)
+    p.active = int(mujoco.mjtPertBit.mjPERT_TRANSLATE)
+view.data.xfrc_applied[3] = (1.0, 2.0, 3.0, 0.0, 0.0, 0.0)  # a stale row: the sync clears it
+handle.sync()
+print("rows", *view.data.xfrc_applied[tool], *view.data.xfrc_applied[3])
+print("lever", *(view.data.site_xpos[view.model.site("tool_tip").id] - view.data.xipos[tool]))
+loop.restart_clock()
+started = time.monotonic()
+while time.monotonic() - started < 1.0:
+    with handle.lock():
+        loop.frame()
+    handle.sync()
+    time.sleep(V.FRAME_PERIOD)
+print("moved", view.tool_offset_world()[1], loop.stats.peak_force_measured)
+handle.close()
+for thread in threading.enumerate():
+    if thread is not threading.main_thread():
+        thread.join(5.0)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.process
+@under_xvfb
+def test_the_passive_viewer_writes_the_perturbation_the_loop_yields_to() -> None:
+    """In MuJoCo's own passive viewer, sync() clears stale rows and writes the grabbed tip's pull; the loop's F/T sees it and the tool goes along."""
+    result = run_under_xvfb("-c", PASSIVE_VIEWER_PULL)
+    assert result.returncode == 0, result.stderr
+    lines = {line.split()[0]: [float(v) for v in line.split()[1:]] for line in result.stdout.splitlines()}
+    tool_row, stale_row = np.array(lines["rows"][:6]), np.array(lines["rows"][6:])
+    np.testing.assert_allclose(tool_row[:3], (0.0, 0.2 * 100.0 * 0.25, 0.0), atol=1e-9)  # mjv_applyPerturbForce: localmass × 100 /s² × displacement
+    assert np.linalg.norm(lines["lever"]) == pytest.approx(0.03)  # the tip is 3 cm beyond the tool's CoM
+    np.testing.assert_allclose(tool_row[3:], np.cross(lines["lever"], tool_row[:3]), atol=1e-9)  # the pull's moment about the CoM
+    np.testing.assert_array_equal(stale_row, 0.0)
+    moved, peak_force = lines["moved"]
+    assert moved > 0.02 and peak_force == pytest.approx(5.0, rel=0.05)
