@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
+from mujoco.glfw import glfw
 
 from interaction import Formulation, ImpedanceGains, PoseReference, SpatialAdmittance, SpatialImpedance
 from platforms.arm.controllers import ArmAdmittanceController
@@ -68,9 +69,10 @@ MAX_PUSH_FORCE = 100.0
 MAX_PUSH_TORQUE = 10.0
 """[N·m] the same for the mouse torque about the body's centre of mass."""
 
-KEY_UP, KEY_DOWN, KEY_HOME = 265, 264, 268
-"""GLFW key codes the viewer hands to ``key_callback``; MuJoCo's viewer binds letters, digits,
-Space, Tab, Esc, Page Up, the F keys and Left/Right to its own functions, not these."""
+KEY_UP, KEY_DOWN, KEY_HOME = glfw.KEY_UP, glfw.KEY_DOWN, glfw.KEY_HOME
+"""The GLFW key codes the viewer hands to ``key_callback`` that switch gains and restart; MuJoCo's
+viewer binds letters (its rendering flags), digits (geom groups), Space, Tab, Esc, Page Up, the F keys
+and Left/Right to its own functions."""
 
 KEY_MAP = {KEY_UP: "Up: next gains preset", KEY_DOWN: "Down: previous gains preset", KEY_HOME: "Home: start again (robot, law and clock)"}
 
@@ -270,13 +272,13 @@ class HexAdmittanceView(_HexView):
     )
 
     def use(self, preset: Preset) -> None:
-        previous = getattr(self, "admittance", None)
+        previous = self.admittance  # None at a restart
         self.admittance = SpatialAdmittance(preset.gains, period=HEX_PERIOD)
         if previous is not None:
             self.admittance.reset(previous.coordinates)
 
     def restart(self) -> None:
-        self.admittance = None
+        self.admittance: SpatialAdmittance | None = None
         super().restart()
 
     def tick(self) -> None:
@@ -446,7 +448,7 @@ def key_map_lines(view: View) -> list[str]:
         f"view {view.name}: the controller runs in real time; presets {presets}",
         "mouse: double-click the tool (arm) or the probe (hexarotor) to select it, then Ctrl + right drag pushes it (Ctrl + left drag twists)",
         *(f"key {line}" for line in KEY_MAP.values()),
-        "MuJoCo's own keys stay (Space pause, F1 help, Tab the panels); close the window or Esc then close to quit",
+        "MuJoCo's own keys and mouse stay (F1 shows them); close the window, or Ctrl+C here, to quit",
     ]
 
 
@@ -464,9 +466,9 @@ def run_viewer(view: View, *, seconds: float = math.inf, echo: Callable[[str], N
         echo(line)
     before = set(threading.enumerate())
     viewer = mujoco.viewer.launch_passive(view.model, view.data, key_callback=loop.keys.put, show_left_ui=False)
+    loop.restart_clock()
+    started = time.monotonic()
     try:
-        loop.restart_clock()
-        started = time.monotonic()
         while viewer.is_running() and time.monotonic() - started < seconds:
             frame_start = time.monotonic()
             with viewer.lock():
@@ -478,8 +480,10 @@ def run_viewer(view: View, *, seconds: float = math.inf, echo: Callable[[str], N
             viewer.set_texts((None, mujoco.mjtGridPos.mjGRID_TOPLEFT, labels, values))
             viewer.sync()
             time.sleep(max(0.0, FRAME_PERIOD - (time.monotonic() - frame_start)))
-        loop.stats.wall_seconds = time.monotonic() - started
+    except KeyboardInterrupt:  # Ctrl+C in the terminal: close as the window's close button does
+        pass
     finally:
+        loop.stats.wall_seconds = time.monotonic() - started
         viewer.close()
         for thread in set(threading.enumerate()) - before:
             thread.join(timeout=5.0)
