@@ -27,6 +27,7 @@ starts again from where the simulation is) and counted, and the real-time factor
 
 from __future__ import annotations
 
+import abc
 import math
 import queue
 import re
@@ -70,9 +71,10 @@ MAX_PUSH_TORQUE = 10.0
 """[N·m] the same for the mouse torque about the body's centre of mass."""
 
 KEY_UP, KEY_DOWN, KEY_HOME = glfw.KEY_UP, glfw.KEY_DOWN, glfw.KEY_HOME
-"""The GLFW key codes the viewer hands to ``key_callback`` that switch gains and restart; MuJoCo's
-viewer binds letters (its rendering flags), digits (geom groups), Space, Tab, Esc, Page Up, the F keys
-and Left/Right to its own functions."""
+"""The GLFW key codes (handed to ``key_callback``) that switch gains and restart. MuJoCo's viewer
+keeps letters (rendering flags), digits (geom groups), Space, Tab, Esc, Page Up, the F keys and
+Left/Right for itself; these three reached ``key_callback`` under Xvfb (sent with xdotool) with no
+visible effect of the viewer's own."""
 
 KEY_MAP = {KEY_UP: "Up: next gains preset", KEY_DOWN: "Down: previous gains preset", KEY_HOME: "Home: start again (robot, law and clock)"}
 
@@ -106,7 +108,7 @@ def senses(model: mujoco.MjModel, sensor_site: str, body: int) -> bool:
     return False
 
 
-class View:
+class View(abc.ABC):
     """One viewable experiment: a plant, the law that runs it, and its gain presets.
 
     Subclasses build the plant once (the viewer holds its ``model`` and ``data`` for the whole
@@ -126,25 +128,25 @@ class View:
     def preset(self) -> Preset:
         return self.presets[self.preset_index]
 
+    @abc.abstractmethod
     def tick(self) -> None:
         """One control period: measure, run the law, step the plant."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def use(self, preset: Preset) -> None:
         """Put ``preset``'s gains in place without a jump in the law's state."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def restart(self) -> None:
         """The plant back at its start, the law at rest on its reference, the current preset kept."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def wrench_measured_tool(self) -> np.ndarray:
         """The F/T reading the law gets: the environment's wrench at the tool (probe) tip, tip frame [N, N·m]."""
-        raise NotImplementedError
 
+    @abc.abstractmethod
     def tool_offset_world(self) -> np.ndarray:
-        """The tool (probe) tip's distance from where it started, world frame [m]."""
-        raise NotImplementedError
+        """The tool (probe) tip's offset from where it started, world frame [m]."""
 
     def take_push(self, push: np.ndarray) -> None:
         """Apply the mouse's wrenches ``push`` (``xfrc_applied`` rows, world frame, force at each body's

@@ -172,6 +172,8 @@ def test_the_hexarotor_yields_to_a_push_on_its_probe() -> None:
     loop.frame()
     measured, expected = view.wrench_measured_tool(), wrench_at_tip_from_push(view.data, push, probe, tip_site)
     np.testing.assert_allclose(measured, expected, atol=0.02 * np.linalg.norm(expected[:3]))
+    sensed = {name: viewer.senses(view.model, "ft_site", view.model.body(name).id) for name in ("probe", "tip_ball", "airframe")}
+    assert sensed == {"probe": True, "tip_ball": True, "airframe": False}
 
 
 def test_a_push_on_the_airframe_is_applied_beside_the_drag() -> None:
