@@ -122,7 +122,7 @@ def test_a_push_on_the_tool_is_what_the_wrist_sensor_measures() -> None:
     expected = wrench_at_tip_from_push(view.data, push, tool, view.model.site("tool_tip").id)
     measured = view.wrench_measured_tool()
     assert np.linalg.norm(expected[:3]) > 3.0 and np.linalg.norm(expected[3:]) > 0.05  # a real push, with a moment about the tip
-    np.testing.assert_allclose(measured, expected, atol=0.05 * np.linalg.norm(expected[:3]) / 10)
+    np.testing.assert_allclose(measured, expected, atol=1e-6)  # measured: 1e-15 (the driver's Newton–Euler compensation is exact)
     assert viewer.senses(view.model, "ft_site", tool)
 
 
@@ -171,7 +171,7 @@ def test_the_hexarotor_yields_to_a_push_on_its_probe() -> None:
     loop.clock.now += 2 * view.period
     loop.frame()
     measured, expected = view.wrench_measured_tool(), wrench_at_tip_from_push(view.data, push, probe, tip_site)
-    np.testing.assert_allclose(measured, expected, atol=0.02 * np.linalg.norm(expected[:3]))
+    np.testing.assert_allclose(measured, expected, atol=1e-6)  # measured: 3e-8 N·m
     sensed = {name: viewer.senses(view.model, "ft_site", view.model.body(name).id) for name in ("probe", "tip_ball", "airframe")}
     assert sensed == {"probe": True, "tip_ball": True, "airframe": False}
 
