@@ -324,7 +324,7 @@ class FrameStats:
     peak_force_measured: float = 0.0
     """Largest |force| the F/T sensor reported to the law [N]."""
     wall_seconds: float = 0.0
-    """Wall time the viewer ran [s]."""
+    """Wall time since the loop began, at the last frame [s]."""
     messages: list[str] = field(default_factory=list)
     """One line per key handled (what it did)."""
 
@@ -360,10 +360,15 @@ class SteppingLoop:
         self.keys: queue.SimpleQueue[int] = queue.SimpleQueue()
         """Key codes from the viewer's ``key_callback`` (its render thread); handled at the next frame."""
         self.stats = FrameStats()
+        self.begin()
+
+    def begin(self) -> None:
+        """Start the wall clock (and the real-time factor's count) now."""
+        self._wall_begun = self.clock()
         self.restart_clock()
 
     def restart_clock(self) -> None:
-        """Count real time from now and from the simulation's present time."""
+        """Pace from now and from the simulation's present time (a backlog before is forgotten)."""
         self._wall_start, self._sim_start = self.clock(), self.view.data.time
 
     def press(self, key: int) -> str | None:
@@ -402,12 +407,13 @@ class SteppingLoop:
             self.restart_clock()
         stats.ticks += ticks
         stats.frames += 1
+        stats.wall_seconds = self.clock() - self._wall_begun
         stats.peak_force_measured = max(stats.peak_force_measured, float(np.linalg.norm(view.wrench_measured_tool()[:3])))
 
     def real_time_factor(self) -> float:
-        """Simulated over wall time since the clock last (re)started (1: real time)."""
-        wall = self.clock() - self._wall_start
-        return (self.view.data.time - self._sim_start) / wall if wall > 0 else math.nan
+        """Simulated time run (ticks × period) over wall time since :meth:`begin`, at the last frame (1: real time)."""
+        stats = self.stats
+        return stats.ticks * self.view.period / stats.wall_seconds if stats.wall_seconds > 0 else math.nan
 
     def overlay(self, selected_body: int) -> tuple[str, str]:
         """The on-screen hint: labels and values (what is pushed, what the sensor reads, the gains, the keys)."""
@@ -468,7 +474,7 @@ def run_viewer(view: View, *, seconds: float = math.inf, echo: Callable[[str], N
         echo(line)
     before = set(threading.enumerate())
     viewer = mujoco.viewer.launch_passive(view.model, view.data, key_callback=loop.keys.put, show_left_ui=False)
-    loop.restart_clock()
+    loop.begin()
     started = time.monotonic()
     try:
         while viewer.is_running() and time.monotonic() - started < seconds:
@@ -485,7 +491,6 @@ def run_viewer(view: View, *, seconds: float = math.inf, echo: Callable[[str], N
     except KeyboardInterrupt:  # Ctrl+C in the terminal: close as the window's close button does
         pass
     finally:
-        loop.stats.wall_seconds = time.monotonic() - started
         viewer.close()
         for thread in set(threading.enumerate()) - before:
             thread.join(timeout=5.0)
@@ -496,7 +501,8 @@ def summary(loop: SteppingLoop) -> str:
     """One line at exit: how long it ran, how close to real time, what the sensor saw."""
     stats, view = loop.stats, loop.view
     return (
-        f"view {view.name}: {view.data.time:.2f} s simulated in {stats.wall_seconds:.2f} s wall, {stats.ticks} control ticks, {stats.frames} frames,"
+        f"view {view.name}: {stats.ticks * view.period:.2f} s simulated in {stats.wall_seconds:.2f} s wall (real-time factor {loop.real_time_factor():.2f}),"
+        f" {stats.ticks} control ticks, {stats.frames} frames,"
         f" fell behind {stats.fell_behind}, pushes clipped {stats.pushes_clipped} dropped {stats.pushes_dropped},"
         f" peak F/T force {stats.peak_force_measured:.1f} N"
     )

@@ -249,7 +249,7 @@ def test_the_loop_keeps_to_the_wall_clock_and_drops_a_backlog() -> None:
     clock.now += 0.02
     loop.frame()
     assert loop.stats.ticks - before == round(0.02 / view.period)
-    assert loop.real_time_factor() == pytest.approx(1.0, abs=view.period / 0.02)
+    assert loop.real_time_factor() == pytest.approx((0.05 + viewer.MAX_FRAME_BACKLOG + 0.02) / (0.05 + 1.0 + 0.02))  # simulated / wall since the start
 
 
 def test_absurd_and_non_finite_pushes_are_bounded_and_counted() -> None:
