@@ -226,7 +226,7 @@ def test_impedance_presets_set_the_static_deflection() -> None:
     force = np.array((0.0, 10.0, 0.0))
     for key, stiffness in ((viewer.KEY_UP, 100.0), (viewer.KEY_UP, 1000.0)):
         loop.keys.put(key)
-        for _ in range(90):  # 1.5 s
+        for _ in range(75):  # 1.25 s: 0.6 % left of the soft preset's critically damped transient
             view.data.xfrc_applied[tool] = np.r_[force, np.cross(view.data.site_xpos[tip] - view.data.xipos[tool], force)]
             clock.now += viewer.FRAME_PERIOD
             loop.frame()
