@@ -25,6 +25,7 @@ import scipy.linalg
 from interaction.trajectory import min_jerk
 from platforms.arm.model import HOME
 from sims.plants.arm import ArmSim, build_arm_model
+from sims.rigs import stiff_press as press
 from sims.rigs.arm import arm_model
 from sims.rigs.tunings import ARM_PERIOD
 from sims.tooling.identification import contact_growth_rate
@@ -52,9 +53,9 @@ class WholeArmDelayedLoop:
         self.J_body = pin.getFrameJacobian(model, data, arm.tool_frame_id, pin.LOCAL)
         self.J_normal = pin.getFrameJacobian(model, data, arm.tool_frame_id, pin.LOCAL_WORLD_ALIGNED)[2:3, :]
         gravity_gradient = pin.computeGeneralizedGravityDerivatives(model, data, q)
-        gains = delayed.gains()
+        gains = press.gains()
         self.K, self.B, self.gravity_gradient = gains.stiffness, gains.damping, gravity_gradient
-        spring = delayed.ENVIRONMENT_STIFFNESS * self.J_normal.T @ self.J_normal
+        spring = press.ENVIRONMENT_STIFFNESS * self.J_normal.T @ self.J_normal
         inverse = np.linalg.inv(mass)
         A = np.block([[np.zeros((n, n)), np.eye(n)], [-inverse @ (spring + gravity_gradient), -inverse @ np.diag(sim.model.dof_damping[:n])]])
         Bc = np.vstack([np.zeros((n, n)), inverse])
@@ -90,12 +91,12 @@ class WholeArmDelayedLoop:
         times, force = np.zeros(steps), np.zeros(steps)
         for k in range(steps):
             t = k * ARM_PERIOD
-            s, ds, _ = min_jerk(min(t / delayed.RAMP, 1.0))
-            depth_rate = delayed.DEPTH * ds / delayed.RAMP if t < delayed.RAMP else 0.0
-            desired = np.r_[to_joints @ np.r_[0.0, 0.0, delayed.DEPTH * s, 0.0, 0.0, 0.0], to_joints @ np.r_[0.0, 0.0, depth_rate, 0.0, 0.0, 0.0]]
+            s, ds, _ = min_jerk(min(t / press.RAMP, 1.0))
+            depth_rate = press.DEPTH * ds / press.RAMP if t < press.RAMP else 0.0
+            desired = np.r_[to_joints @ np.r_[0.0, 0.0, press.DEPTH * s, 0.0, 0.0, 0.0], to_joints @ np.r_[0.0, 0.0, depth_rate, 0.0, 0.0, 0.0]]
             state = self.Ad @ history[-1] + self.Bd @ self.law(history[0], desired)  # the state delay ticks old, the reference of now
             history = [*history[1:], state]
-            times[k], force[k] = t + ARM_PERIOD, delayed.ENVIRONMENT_STIFFNESS * max(0.0, -float(self.J_normal[0] @ state[:n]))
+            times[k], force[k] = t + ARM_PERIOD, press.ENVIRONMENT_STIFFNESS * max(0.0, -float(self.J_normal[0] @ state[:n]))
         return times, force
 
 
@@ -109,12 +110,12 @@ def main() -> None:
     print("arm-delayed-contact, 20 ms, bare:")
     print(f"  measured as the scenario does (floor {delayed.GROWTH_FLOOR} N): {contact_growth_rate(measured.time, measured.force, 0.1, floor=delayed.GROWTH_FLOOR):+.1f} 1/s")
     print(f"  measured, swings below {SWING_FLOOR} N left out: {contact_growth_rate(measured.time, measured.force, 0.1, floor=SWING_FLOOR):+.1f} 1/s")
-    print(f"  single-axis root (the scenario's model): {delayed.predicted_growth_rate(20):+.1f} 1/s")
+    print(f"  single-axis root (the scenario's model): {press.predicted_growth_rate(20):+.1f} 1/s")
     print(f"  whole-arm sampled loop: dominant mode {rate:+.1f} 1/s at {frequency:.1f} Hz")
     print(f"  whole-arm loop under the ramp, measured the same way (floor {SWING_FLOOR} N): {contact_growth_rate(times, force, 0.1, floor=SWING_FLOOR):+.1f} 1/s")
     rms = float(np.sqrt(np.mean((force[window] - measured.force[window]) ** 2)))
     print(f"  its contact force against MuJoCo's, 0.1 s to the first loss of contact ({off:.3f} s): {rms:.2f} N RMS (MuJoCo's: {np.sqrt(np.mean(measured.force[window] ** 2)):.2f} N RMS)")
-    print(f"  5 ms: whole-arm dominant mode {WholeArmDelayedLoop(5).dominant_mode()[0]:+.1f} 1/s; single-axis {delayed.predicted_growth_rate(5):+.1f} 1/s")
+    print(f"  5 ms: whole-arm dominant mode {WholeArmDelayedLoop(5).dominant_mode()[0]:+.1f} 1/s; single-axis {press.predicted_growth_rate(5):+.1f} 1/s")
     run = stiff.contact_run(False, duration=1.5)
     print("arm-stiff-admittance, bare:")
     print(f"  measured as the scenario does (floor {stiff.GROWTH_FLOOR} N): {contact_growth_rate(run.time, run.force, 0.1, floor=stiff.GROWTH_FLOOR):+.2f} 1/s")
