@@ -7,14 +7,17 @@ over TCP (the package's default), the same with Zenoh's low-latency transport, Z
 unicast, and a raw UDP socket as the floor.
 
 Closed loop: ``interact arm-server`` and ``interact controller --law impedance`` (torque
-interface) for 10⁴ ticks; a deadline miss is a tick whose answer did not arrive within its period.
+interface) for 10⁴ ticks; a late command is one not in by the tick it is due (the period after its
+state, :mod:`sims.servers.plant_server`).
 Then ``interact run arm-zenoh-admittance``: its tracking rmse over the in-process run's at 500 Hz
-and 1 kHz. With ``--stress N`` both run twice, quiet and with N CPU-bound background processes
-(started and stopped here), so a busy host's cost is measured in one run.
+and 1 kHz, both under the plant's timing contract. With ``--stress N`` both run twice, quiet and with
+N CPU-bound background processes (started and stopped here), so a busy host's cost is measured in one
+run; with ``--ordinary`` each also runs under ordinary scheduling besides SCHED_FIFO 50 (the
+children's ``--sched-fifo``, through ``$INTERACT_SCHED_FIFO``).
 
     python benchmarks/zenoh_link.py            # all
     python benchmarks/zenoh_link.py --skip-loop
-    python benchmarks/zenoh_link.py --skip-one-way --stress 2
+    python benchmarks/zenoh_link.py --skip-one-way --stress 2 --ordinary
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import os
 import socket
 import struct
 import subprocess
@@ -132,6 +136,8 @@ def closed_loop(rate: float, seconds: float) -> dict[str, float]:
         "round_trip_ms_p50": status["round_trip_ms_p50"],
         "round_trip_ms_p99": status["round_trip_ms_p99"],
         "commands_lost": status["commands"]["lost"],
+        "slips_per_1e4": 1e4 * status["slips"] / ticks,
+        "sched_fifo": status["scheduling"]["sched_fifo"],
     }
 
 
@@ -153,7 +159,7 @@ def admittance_ratios() -> dict[str, float]:
 
     result = subprocess.run(interact_command("run", "arm-zenoh-admittance", "--json"), capture_output=True, text=True, timeout=300, check=False)
     metrics = json.loads(result.stdout)["metrics"]
-    names = ("rmse_ratio_vs_inprocess", "rmse_ratio_vs_inprocess_1khz", "late_commands_per_1e4_ticks", "held_ticks", "commands_lost")
+    names = ("rmse_ratio_vs_inprocess", "rmse_ratio_vs_inprocess_1khz", "late_commands_per_1e4_ticks", "held_ticks", "commands_lost", "deviation_while_kept_m", "contract_kept_ticks", "plant_sched_fifo")
     return {name: metrics[name]["value"] for name in names}
 
 
@@ -164,6 +170,7 @@ def main() -> None:
     parser.add_argument("--skip-loop", action="store_true")
     parser.add_argument("--skip-one-way", action="store_true")
     parser.add_argument("--stress", type=int, default=0, choices=range(0, 33), metavar="N", help="also run the loops with N (0-32) CPU-bound background processes")
+    parser.add_argument("--ordinary", action="store_true", help="also run the loops under ordinary scheduling (--sched-fifo 0), not only SCHED_FIFO 50")
     args = parser.parse_args()
     if args.child:
         subscriber(args.child[0], int(args.child[1]), int(args.child[2]))
@@ -175,13 +182,16 @@ def main() -> None:
             print(f"  {transport:<18} p50 {result['p50_us']:7.1f}  p99 {result['p99_us']:7.1f}  max {result['max_us']:8.1f}")
     if args.skip_loop:
         return
+    schedulings = {"SCHED_FIFO 50": "50", "ordinary": "0"} if args.ordinary else {"SCHED_FIFO 50": "50"}
     for stress in (0, args.stress) if args.stress else (0,):
         with cpu_stress(stress):
             condition = f"{stress} CPU-bound background processes" if stress else "quiet"
-            print(f"closed loop, {condition}: arm-server + controller --law impedance, 10⁴ ticks")
-            for rate in (500.0, 1000.0):
-                print("  " + json.dumps(closed_loop(rate, 1e4 / rate)))
-            print(f"arm-zenoh-admittance, {condition}: " + json.dumps(admittance_ratios()))
+            for scheduling, priority in schedulings.items():
+                os.environ["INTERACT_SCHED_FIFO"] = priority  # the children's --sched-fifo
+                print(f"closed loop, {condition}, {scheduling}: arm-server + controller --law impedance, 10⁴ ticks")
+                for rate in (500.0, 1000.0):
+                    print("  " + json.dumps(closed_loop(rate, 1e4 / rate)))
+                print(f"arm-zenoh-admittance, {condition}, {scheduling}: " + json.dumps(admittance_ratios()))
 
 
 if __name__ == "__main__":
