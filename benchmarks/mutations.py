@@ -140,6 +140,20 @@ MUTATIONS = (
     Mutation("tank: refilled with twice the damper's work", "interaction/variable_impedance.py", "self.tank.step(pin.log6(H).vector, variable_stiffness_desired, self.last_dissipated)", "self.tank.step(pin.log6(H).vector, variable_stiffness_desired, 2.0 * self.last_dissipated)", ("hex-variable-impedance", "arm-variable-stiffness")),
     # --- the links ---
     Mutation(
+        "zenoh plant: the command answering state k applied at tick k (no actuation delay)",
+        "sims/servers/plant_server.py",
+        "due = (self.tick - self.delay_ticks) & SEQ_MASK",
+        "due = self.tick & SEQ_MASK",
+        ("arm-zenoh-admittance",),
+    ),
+    Mutation(
+        "zenoh plant: --delay-ticks ignored (always one period)",
+        "sims/servers/plant_server.py",
+        "due = (self.tick - self.delay_ticks) & SEQ_MASK",
+        "due = (self.tick - 1) & SEQ_MASK",
+        ("arm-zenoh-delay",),
+    ),
+    Mutation(
         "zenoh: joint state's wrench negated on the wire",
         "links/zenoh/wire.py",
         "_floats(position, velocity, effort, wrench_ext_tool)",

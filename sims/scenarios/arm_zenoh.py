@@ -133,7 +133,7 @@ ZENOH_ADMITTANCE_TARGETS = (
     at_most("oscillation_growth", 0.0, "1/s", field="networked.oscillation_growth_per_s"),
     reported("rmse_inprocess_500hz_m", "m", field="in_process_500hz.tracking_rmse_m"),
     reported("rmse_ratio_vs_inprocess_1khz", "1"),
-    reported("late_commands_per_1e4_ticks", "1"),
+    at_most("late_commands_per_1e4_ticks", 1000.0, "1"),  # the contract is how the loop runs, not its fallback
     reported("held_ticks", "1"),
     reported("round_trip_ms_p50", "ms", field="round_trip_p50_ms"),
     reported("round_trip_ms_p99", "ms", field="round_trip_p99_ms"),
