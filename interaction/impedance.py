@@ -52,7 +52,7 @@ from interaction.types import (
     ToolState,
     WrenchCommand,
 )
-from interaction.validation import all_plausible, is_rotation
+from interaction.validation import all_plausible, plausible_pose_measurement
 
 _ZERO6 = np.zeros(6)
 _ZERO6.setflags(write=False)
@@ -129,6 +129,7 @@ class _Impedance:
             raise ShapeError(f"{type(self).__name__} needs {dimension}-D gains, got {gains.dimension}-D")
         self.gains = gains
         self.formulation = Formulation(formulation)
+        self._formulation_code = _FORMULATION_CODES[self.formulation]
         self._output = SafeOutput(dimension, limits or NO_WRENCH_LIMITS, WrenchCommand)
 
     @property
@@ -218,27 +219,28 @@ class SpatialImpedance(_Impedance):
         accel_measured = self._accel_measured(state.accel_tool)
         T = state.T_world_tool
         twist = state.twist_tool
-        T_desired = reference.T_world_desired
-        measured = (twist, state.wrench_ext_tool, T.translation)
-        if accel_measured is not None:
-            measured += (accel_measured,)
-        if not (reference.is_plausible and all_plausible(*measured) and is_rotation(T.rotation)):
+        if not (reference.is_plausible and plausible_pose_measurement(T.rotation, T.translation, twist, state.wrench_ext_tool, _ZERO6 if accel_measured is None else accel_measured)):
             return self._output.hold(Fault.INVALID_MEASUREMENT, twist)
-        H = T_desired.actInv(T)
+        H = reference.T_world_desired.actInv(T)
         if reference.is_static:
             error_rate, accel_feedforward = twist, _ZERO6
         else:
             twist_desired_tool = H.actInv(pin.Motion(reference.twist_desired))  # Ad_G V_d, G = H⁻¹
             error_rate = twist - twist_desired_tool.vector
             accel_feedforward = (H.actInv(pin.Motion(reference.accel_desired)) - pin.Motion(twist).cross(twist_desired_tool)).vector
-        wrench = impedance_wrench(
-            self.formulation,
-            self.gains,
-            dynamics,
-            restoring_wrench=self.spring.restoring_wrench(H),
-            error_rate=error_rate,
-            accel_feedforward=accel_feedforward,
-            wrench_ext=state.wrench_ext_tool,
-            accel_measured=accel_measured,
+        gains = self.gains
+        wrench = _formulation_wrench(
+            self._formulation_code,
+            gains.inertia,
+            gains.inertia_inv,
+            gains.damping,
+            dynamics.inertia,
+            dynamics.bias_wrench,
+            dynamics.gravity_wrench,
+            self.spring.restoring_wrench(H),
+            error_rate,
+            accel_feedforward,
+            state.wrench_ext_tool,
+            _NO_ACCEL if accel_measured is None else accel_measured,
         )
         return self._output.finish(wrench, twist)

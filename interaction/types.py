@@ -33,6 +33,12 @@ def _check_shape(name: str, array: np.ndarray, shape: tuple[int, ...]) -> None:
         raise ShapeError(f"{name} must be a numpy array of shape {shape}, got {got}")
 
 
+def _slot_setters(cls: type, *names: str) -> tuple:
+    """The ``__set__`` of each named slot of a frozen, slotted dataclass: the unchecked per-tick
+    constructors write through them (cheaper than ``object.__setattr__`` by name)."""
+    return tuple(cls.__dict__[name].__set__ for name in names)
+
+
 def _check_same_shape(record: object, *names: str) -> None:
     """Every named (non-None) field is an array of the first field's shape."""
     shape = np.shape(getattr(record, names[0]))
@@ -69,6 +75,18 @@ class ToolState:
         if self.accel_tool is not None:
             _check_shape("accel_tool", self.accel_tool, (6,))
 
+    @classmethod
+    def trusted(cls, T_world_tool: pin.SE3, twist_tool: np.ndarray, wrench_ext_tool: np.ndarray, accel_tool: np.ndarray | None = None) -> ToolState:
+        """Build without the type and shape checks, for platforms whose values are right by
+        construction (the per-tick path); NaN and Inf are still the law's to answer."""
+        state = _new(cls)
+        set_pose, set_twist, set_wrench, set_accel = _TOOL_STATE_SETTERS
+        set_pose(state, T_world_tool)
+        set_twist(state, twist_tool)
+        set_wrench(state, wrench_ext_tool)
+        set_accel(state, accel_tool)
+        return state
+
 
 @dataclass(frozen=True, slots=True)
 class PoseReference:
@@ -100,16 +118,16 @@ class PoseReference:
         object.__setattr__(self, "is_plausible", plausible)
 
     @classmethod
-    def moving(cls, T_world_desired: pin.SE3, twist_desired: np.ndarray, accel_desired: np.ndarray) -> "PoseReference":
+    def moving(cls, T_world_desired: pin.SE3, twist_desired: np.ndarray, accel_desired: np.ndarray) -> PoseReference:
         """Build without checks, as moving: for laws whose outputs are finite (6,) arrays and a proper
         pose by construction (the caller vouches for :attr:`is_plausible`)."""
-        reference = object.__new__(cls)
-        setattr_ = object.__setattr__
-        setattr_(reference, "T_world_desired", T_world_desired)
-        setattr_(reference, "twist_desired", twist_desired)
-        setattr_(reference, "accel_desired", accel_desired)
-        setattr_(reference, "is_static", False)
-        setattr_(reference, "is_plausible", True)
+        reference = _new(cls)
+        set_pose, set_twist, set_accel, set_static, set_plausible = _POSE_REFERENCE_SETTERS
+        set_pose(reference, T_world_desired)
+        set_twist(reference, twist_desired)
+        set_accel(reference, accel_desired)
+        set_static(reference, False)
+        set_plausible(reference, True)
         return reference
 
 
@@ -173,20 +191,27 @@ class TaskDynamics:
             raise ShapeError(f"TaskDynamics must be inertia (n, n), bias_wrench (n,), gravity_wrench (n,) arrays, got {shapes}")
 
     @classmethod
-    def trusted(cls, inertia: np.ndarray, bias_wrench: np.ndarray, gravity_wrench: np.ndarray) -> "TaskDynamics":
+    def trusted(cls, inertia: np.ndarray, bias_wrench: np.ndarray, gravity_wrench: np.ndarray) -> TaskDynamics:
         """Build without the shape check, for platforms whose arrays are right by construction
         (the per-tick path); everything else should use the checked constructor."""
-        dynamics = object.__new__(cls)
-        object.__setattr__(dynamics, "inertia", inertia)
-        object.__setattr__(dynamics, "bias_wrench", bias_wrench)
-        object.__setattr__(dynamics, "gravity_wrench", gravity_wrench)
+        dynamics = _new(cls)
+        set_inertia, set_bias, set_gravity = _TASK_DYNAMICS_SETTERS
+        set_inertia(dynamics, inertia)
+        set_bias(dynamics, bias_wrench)
+        set_gravity(dynamics, gravity_wrench)
         return dynamics
 
     @classmethod
-    def free(cls, inertia: np.ndarray) -> "TaskDynamics":
+    def free(cls, inertia: np.ndarray) -> TaskDynamics:
         """A plant with inertia Λ and no bias or gravity (a point mass or body in free space)."""
         n = inertia.shape[0]
         return cls(inertia, np.zeros(n), np.zeros(n))
+
+
+_new = object.__new__
+_TOOL_STATE_SETTERS = _slot_setters(ToolState, "T_world_tool", "twist_tool", "wrench_ext_tool", "accel_tool")
+_POSE_REFERENCE_SETTERS = _slot_setters(PoseReference, "T_world_desired", "twist_desired", "accel_desired", "is_static", "is_plausible")
+_TASK_DYNAMICS_SETTERS = _slot_setters(TaskDynamics, "inertia", "bias_wrench", "gravity_wrench")
 
 
 class Limited(enum.Flag):

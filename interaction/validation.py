@@ -1,7 +1,8 @@
 """Checks used when objects are built: shapes, finiteness, symmetry and definiteness.
 
 They run at construction time, never on the control hot path, except :func:`all_plausible` and
-:func:`is_rotation`, the two cheap run-time checks the laws make on each measurement.
+:func:`is_rotation`, the two cheap run-time checks the laws make on each measurement, and
+:func:`plausible_pose_measurement`, both in one compiled call for the 6-D laws' tick.
 """
 
 from __future__ import annotations
@@ -101,3 +102,20 @@ def is_rotation(R: np.ndarray) -> bool:
                 return False
     det = R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1]) - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0]) + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0])
     return det > 0.0
+
+
+@numba.njit(cache=True)
+def plausible_pose_measurement(R, translation, twist, wrench, accel) -> bool:
+    """``is_rotation(R) and all_plausible(translation, twist, wrench, accel)`` in one compiled call
+    (the measured tool pose, twist, wrench and acceleration of a 6-D law's tick; pass zeros for an
+    acceleration that is not measured)."""
+    total = _sum_of_squares(translation) + _sum_of_squares(twist) + _sum_of_squares(wrench) + _sum_of_squares(accel)
+    return total <= PLAUSIBLE_MAGNITUDE * PLAUSIBLE_MAGNITUDE and is_rotation(R)
+
+
+@numba.njit(cache=True)
+def _sum_of_squares(vector) -> float:
+    total = 0.0
+    for value in vector:
+        total += value * value
+    return total

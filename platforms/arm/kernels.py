@@ -1,7 +1,7 @@
 """Compiled per-tick numerics of the arm's task space and torque map (numba, ``cache=True``).
 
 :func:`task_dynamics` (for :class:`~platforms.arm.task_space.ArmTaskSpace`): from Pinocchio's M (upper triangle), nle, J_com and the task Jacobian J with its bias
-acceleration J̇q̇, one call returns g, c, M⁻¹Jᵀ and Λ, μ, γ with the regularisation rule of
+acceleration J̇q̇, one call returns the task velocity J q̇, g, c, M⁻¹Jᵀ and Λ, μ, γ with the regularisation rule of
 :mod:`platforms.arm.task_space`: the exact inverse through Cholesky while the bound
 ‖Λ⁻¹‖_F‖Λ‖_F on cond(Λ⁻¹) stays below κ_max, else the per-mode rule on the eigenvalues.
 
@@ -54,13 +54,14 @@ def regularized_inverse(inertia_inv, condition_limit, inertia):
 @numba.njit(cache=True)
 def task_dynamics(
     mass_upper, nle, com_jacobian, weight, damping, velocity, jacobian, accel_bias, condition_limit,
-    gravity, bias, minv_jt, inertia, bias_wrench, gravity_wrench,
+    task_velocity, gravity, bias, minv_jt, inertia, bias_wrench, gravity_wrench,
 ):  # fmt: skip
-    """Fills g, c, M⁻¹Jᵀ, Λ, μ, γ (the last six arguments, fresh arrays from the caller: numba
+    """Fills ẋ, g, c, M⁻¹Jᵀ, Λ, μ, γ (the last seven arguments, fresh arrays from the caller: numba
     then boxes no new arrays); returns (status, damped modes).
 
-    g = J_comᵀ(−m g_world), c = nle − g + D q̇, Λ⁻¹ = J M⁻¹ Jᵀ, μ = Λ(J M⁻¹ c − J̇q̇), γ = Λ J M⁻¹ g.
+    ẋ = J q̇, g = J_comᵀ(−m g_world), c = nle − g + D q̇, Λ⁻¹ = J M⁻¹ Jᵀ, μ = Λ(J M⁻¹ c − J̇q̇), γ = Λ J M⁻¹ g.
     """
+    task_velocity[:] = mv(jacobian, velocity)
     gravity[:] = tmv(com_jacobian, weight)
     bias[:] = nle - gravity + damping * velocity
     factor, ok = cholesky(mass_upper, False)

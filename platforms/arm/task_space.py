@@ -73,35 +73,30 @@ class ArmTaskSpace:
         Returns False, and keeps the previous values, when q or q̇ is not finite: the caller then
         takes its safe action (``TorqueMap.hold``) instead of running a law on garbage.
         """
-        model, data, fid = self._pinocchio, self._data, self._frame
         if not self._usable(position, velocity):
             return False
+        model, data, fid = self._pinocchio, self._data, self._frame
         # One Pinocchio pass fills M (upper triangle), nle = c + g, the joint Jacobians, the bias
         # accelerations data.a (q̈ = 0, so the frame acceleration is J̇ q̇) and the centre of mass
         # Jacobian J_com, from which g(q) = −m J_comᵀ g_world (no second RNEA pass).
         pin.computeAllTerms(model, data, position, velocity)
         self.T_world_tool = pin.updateFramePlacement(model, data, fid).copy()
-        self.twist_tool = pin.getFrameVelocity(model, data, fid, pin.LOCAL).vector
+        n, m = self._shape[0], self.dimension
+        task_velocity = np.empty(m)
         if self.task_frame is TaskFrame.TOOL:
             jacobian = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
             accel_bias = pin.getFrameAcceleration(model, data, fid, pin.LOCAL).vector
+            self.twist_tool = task_velocity  # V = J q̇ (LOCAL), filled by the kernel
         else:
             jacobian = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
             accel_bias = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED).linear
+            self.twist_tool = pin.getFrameVelocity(model, data, fid, pin.LOCAL).vector
         self.jacobian = jacobian
         self.accel_bias = accel_bias
-        n, m = self._shape[0], self.dimension
-        gravity, bias, minv_jt, inertia, bias_wrench, gravity_wrench = (
-            np.empty(n),
-            np.empty(n),
-            np.empty((n, m)),
-            np.empty((m, m)),
-            np.empty(m),
-            np.empty(m),
-        )
+        gravity, bias, minv_jt, inertia, bias_wrench, gravity_wrench = np.empty(n), np.empty(n), np.empty((n, m)), np.empty((m, m)), np.empty(m), np.empty(m)
         status, damped = kernels.task_dynamics(
             self._mass, self._nle, self._com_jacobian, self._weight, self._damping, velocity, jacobian, accel_bias, self.condition_limit,
-            gravity, bias, minv_jt, inertia, bias_wrench, gravity_wrench,
+            task_velocity, gravity, bias, minv_jt, inertia, bias_wrench, gravity_wrench,
         )  # fmt: skip
         if status == kernels.MASS_NOT_DEFINITE:
             raise ConfigurationError(f"the mass matrix is not positive definite at q = {position.tolist()}")
@@ -143,4 +138,4 @@ class ArmTaskSpace:
         With a measured q̈ the tool's body acceleration V̇ = J q̈ + J̇ q̇ is filled in too.
         """
         accel = None if joint_accel is None else self.jacobian @ joint_accel + self.accel_bias
-        return ToolState(self.T_world_tool, self.twist_tool, wrench_ext_tool, accel)
+        return ToolState.trusted(self.T_world_tool, self.twist_tool, wrench_ext_tool, accel)
