@@ -50,8 +50,8 @@ MUTATIONS = (
     Mutation(
         "allocation: clipping skipped (unconstrained inverse kept)",
         "platforms/hexarotor/allocation.py",
-        "if np.minimum(np.maximum(thrusts, self._lower), self._upper).tobytes() == thrusts.tobytes():",
-        "if True:",
+        "if _exact_thrusts_within_bounds(self._A_inv, wrench_body, self._lower, self._upper, thrusts):",
+        "if _exact_thrusts_within_bounds(self._A_inv, wrench_body, self._lower, self._upper, thrusts) or True:",
         ("hex-saturation",),
     ),
     Mutation("learning: C_d update with e_x instead of ė_x", "interaction/impedance_learning.py", "self.damping_rate * error_rate * output_rate", "self.damping_rate * error * output_rate", ("arm-impedance-learning",)),
@@ -93,8 +93,8 @@ MUTATIONS = (
     Mutation(
         "flight controller: position integral of −e",
         "platforms/hexarotor/flight_controller.py",
-        "self._integral + position_error * self.period",
-        "self._integral - position_error * self.period",
+        "integral[i] + position_error * period",
+        "integral[i] - position_error * period",
         ("hex-gust", "hex-pose-tracking"),
     ),
     # --- seed 004 ---

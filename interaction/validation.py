@@ -109,13 +109,15 @@ def plausible_pose_measurement(R, translation, twist, wrench, accel) -> bool:
     """``is_rotation(R) and all_plausible(translation, twist, wrench, accel)`` in one compiled call
     (the measured tool pose, twist, wrench and acceleration of a 6-D law's tick; pass zeros for an
     acceleration that is not measured)."""
-    total = _sum_of_squares(translation) + _sum_of_squares(twist) + _sum_of_squares(wrench) + _sum_of_squares(accel)
+    total = sum_of_squares(translation) + sum_of_squares(twist) + sum_of_squares(wrench) + sum_of_squares(accel)
     return total <= PLAUSIBLE_MAGNITUDE * PLAUSIBLE_MAGNITUDE and is_rotation(R)
 
 
 @numba.njit(cache=True)
-def _sum_of_squares(vector) -> float:
+def sum_of_squares(values) -> float:
+    """Σ xᵢ² over an array of any shape (compiled; a compiled check compares it with
+    :data:`PLAUSIBLE_MAGNITUDE` squared, as :func:`all_plausible` does)."""
     total = 0.0
-    for value in vector:
+    for value in values.flat:
         total += value * value
     return total

@@ -12,10 +12,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 import pinocchio as pin
 
-from interaction.errors import ConfigurationError
+from interaction.errors import ConfigurationError, ShapeError
 from interaction.spatial import cross3
 from interaction.types import TaskDynamics, ToolState
 from interaction.validation import as_matrix, as_vector, check_symmetric_definite
@@ -43,7 +44,6 @@ class RigidBody:
     com_body: np.ndarray = field(default_factory=lambda: np.zeros(3))
     inertia_tool: np.ndarray = field(init=False, repr=False, compare=False)
     com_tool: np.ndarray = field(init=False, repr=False, compare=False)
-    _inertia_tool_pin: pin.Inertia = field(init=False, repr=False, compare=False)
     _gravity_map: np.ndarray = field(init=False, repr=False, compare=False)
     _Ad_tool_body: np.ndarray = field(init=False, repr=False, compare=False)
     _Ad_tool_body_dual: np.ndarray = field(init=False, repr=False, compare=False)
@@ -57,11 +57,9 @@ class RigidBody:
         object.__setattr__(self, "gravity_world", as_vector("gravity_world", self.gravity_world, 3))
         object.__setattr__(self, "com_body", as_vector("com_body", self.com_body, 3))
         body_inertia = pin.Inertia(float(self.mass), self.com_body.copy(), inertia_com)
-        tool_inertia_pin = self.T_body_tool.actInv(body_inertia)
-        tool_inertia = tool_inertia_pin.matrix()
+        tool_inertia = self.T_body_tool.actInv(body_inertia).matrix()
         tool_inertia.setflags(write=False)
         object.__setattr__(self, "inertia_tool", tool_inertia)
-        object.__setattr__(self, "_inertia_tool_pin", tool_inertia_pin)
         object.__setattr__(self, "_gravity_map", -tool_inertia[:, :3])
         object.__setattr__(self, "com_tool", as_vector("com_tool", self.T_body_tool.actInv(self.com_body.copy()), 3))
         object.__setattr__(self, "_Ad_tool_body", self.T_body_tool.inverse().action)
@@ -90,7 +88,31 @@ class RigidBody:
 
         Gravity enters as an acceleration: the gravity wrench about the tool is I (Rᵀg, 0).
         """
-        inertia = self._inertia_tool_pin
-        twist = pin.Motion(twist_tool)
-        gravity_wrench = self._gravity_map.dot(T_world_tool.rotation.T.dot(self.gravity_world))  # −Λ[:, :3] Rᵀg
-        return TaskDynamics.trusted(self.inertia_tool, twist.cross(inertia * twist).vector, gravity_wrench)
+        if twist_tool.shape != (6,):
+            raise ShapeError(f"twist_tool must have shape (6,), got {twist_tool.shape}")
+        bias_wrench, gravity_wrench = np.empty(6), np.empty(6)
+        _bias_and_gravity_wrench(self.inertia_tool, self._gravity_map, T_world_tool.rotation, self.gravity_world, twist_tool, bias_wrench, gravity_wrench)
+        return TaskDynamics.trusted(self.inertia_tool, bias_wrench, gravity_wrench)
+
+
+@numba.njit(cache=True)
+def _bias_and_gravity_wrench(inertia, gravity_map, R_world_tool, gravity_world, twist, bias_out, gravity_out):
+    """μ = V ×* (Λ V) = (ω × f, ω × n + v × f) with (f, n) = Λ V, and γ = −Λ[:, :3] Rᵀ g, written
+    into the two outputs (compiled: two 6-vectors from a 6 × 6 product)."""
+    f = np.zeros(6)
+    for i in range(6):
+        for j in range(6):
+            f[i] += inertia[i, j] * twist[j]
+    v0, v1, v2, w0, w1, w2 = twist[0], twist[1], twist[2], twist[3], twist[4], twist[5]
+    bias_out[0] = w1 * f[2] - w2 * f[1]
+    bias_out[1] = w2 * f[0] - w0 * f[2]
+    bias_out[2] = w0 * f[1] - w1 * f[0]
+    bias_out[3] = w1 * f[5] - w2 * f[4] + v1 * f[2] - v2 * f[1]
+    bias_out[4] = w2 * f[3] - w0 * f[5] + v2 * f[0] - v0 * f[2]
+    bias_out[5] = w0 * f[4] - w1 * f[3] + v0 * f[1] - v1 * f[0]
+    for i in range(6):
+        total = 0.0
+        for k in range(3):
+            gravity_tool_k = R_world_tool[0, k] * gravity_world[0] + R_world_tool[1, k] * gravity_world[1] + R_world_tool[2, k] * gravity_world[2]
+            total += gravity_map[i, k] * gravity_tool_k
+        gravity_out[i] = total

@@ -21,6 +21,7 @@ import math
 from typing import NamedTuple
 
 import daqp
+import numba
 import numpy as np
 
 from interaction.errors import ConfigurationError
@@ -124,9 +125,8 @@ class Allocator:
         if not math.isfinite(wrench_body.dot(wrench_body)):
             raise ConfigurationError(f"wrench_body must be finite, got {wrench_body.tolist()}")
         if self._A_inv is not None:
-            thrusts = self._A_inv.dot(wrench_body)
-            # Feasible when clipping to the bounds changes nothing (exact: a clip keeps an entry bit for bit).
-            if np.minimum(np.maximum(thrusts, self._lower), self._upper).tobytes() == thrusts.tobytes():
+            thrusts = np.empty(self.model.rotor_count)
+            if _exact_thrusts_within_bounds(self._A_inv, wrench_body, self._lower, self._upper, thrusts):
                 self._feasible = thrusts
                 return Allocation(thrusts, wrench_body.copy(), False, (), ())
         thrusts, _, exitflag, _ = daqp.solve(self._H, -(self._AtS2 @ wrench_body), self._no_constraints, self._upper, self._lower)
@@ -143,3 +143,18 @@ class Allocator:
         # Infeasible means the demand was not met (a failed rotor at 0 N alone is not saturation).
         saturated = bool(np.max(np.abs(achieved - wrench_body)) > 1e-5 * (1.0 + np.max(np.abs(wrench_body))))
         return Allocation(thrusts, achieved, saturated or failed, at_lower, at_upper, failed)
+
+
+@numba.njit(cache=True)
+def _exact_thrusts_within_bounds(A_inv, wrench_body, lower, upper, thrusts):
+    """Writes f = A⁻¹ W into ``thrusts``; True when every f_i lies within [lower_i, upper_i] (the
+    demand is feasible as it is; compiled: a 6 × 6 product and a box test)."""
+    feasible = True
+    for i in range(thrusts.shape[0]):
+        total = 0.0
+        for j in range(wrench_body.shape[0]):
+            total += A_inv[i, j] * wrench_body[j]
+        thrusts[i] = total
+        if not lower[i] <= total <= upper[i]:
+            feasible = False
+    return feasible

@@ -21,12 +21,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 import pinocchio as pin
 
 from interaction.errors import ConfigurationError
-from interaction.spatial import cross3, vee_antisymmetric
-from interaction.validation import all_plausible
+from interaction.spatial import cross3
+from interaction.validation import PLAUSIBLE_MAGNITUDE, all_plausible, sum_of_squares
 from platforms.hexarotor.model import HexarotorModel
 
 _ZERO3 = np.zeros(3)
@@ -51,7 +52,7 @@ class FlightSetpoint:
     angular_accel: np.ndarray = field(default_factory=lambda: _ZERO3)
 
     @classmethod
-    def from_pose_reference(cls, reference, T_body_tool: pin.SE3) -> "FlightSetpoint":
+    def from_pose_reference(cls, reference, T_body_tool: pin.SE3) -> FlightSetpoint:
         """The body setpoint that puts the tool frame on a :class:`PoseReference` of the tool."""
         T_world_body = reference.T_world_desired * T_body_tool.inverse()
         twist_body = T_body_tool.act(pin.Motion(reference.twist_desired))
@@ -120,24 +121,21 @@ class FlightController:
                 when given it is cancelled (feed-forward), so an outer admittance loop alone
                 decides how the vehicle yields to it.
         """
-        sp = setpoint
-        if not all_plausible(T_world_body.homogeneous.ravel(), twist_body, sp.position, sp.attitude.ravel(), sp.velocity, sp.accel, sp.angular_velocity, sp.angular_accel):
+        sp, g = setpoint, self.gains
+        R = T_world_body.rotation
+        force_world = np.empty(3)
+        if not _force_world(
+            R, T_world_body.translation, twist_body, sp.position, sp.attitude, sp.velocity, sp.accel, sp.angular_velocity, sp.angular_accel,
+            self._integral, saturated, g.position, g.velocity, g.integral, g.integral_limit, self.period, self._mass, self._gravity, force_world,
+        ):  # fmt: skip
             self.invalid_measurements += 1
             return self._last.copy()  # safe action: hold the last valid wrench (hover before the first)
-        g = self.gains
-        R = T_world_body.rotation
-        position_error = setpoint.position - T_world_body.translation
-        velocity_world = R.dot(twist_body[:3])
-        if not saturated:
-            self._integral = np.minimum(np.maximum(self._integral + position_error * self.period, -g.integral_limit), g.integral_limit)
-        accel = setpoint.accel + g.velocity * (setpoint.velocity - velocity_world) + g.position * position_error + g.integral * self._integral
-        force_world = self._mass * (accel - self._gravity)
         attitude = setpoint.attitude if self.thrust_axis is None else self._thrust_axis_attitude(force_world, setpoint.attitude)
-        force_body = R.T.dot(force_world)
-        if self.thrust_axis is not None:
-            force_body = force_body.dot(self.thrust_axis) * self.thrust_axis
-        torque = self.attitude_torque(R, twist_body[3:], attitude, setpoint.angular_velocity, setpoint.angular_accel)
-        wrench = np.concatenate((force_body, torque + cross3(self._com, force_body)))
+        wrench = np.empty(6)
+        _body_wrench(
+            R, twist_body, force_world, attitude, sp.angular_velocity, sp.angular_accel, _NO_AXIS if self.thrust_axis is None else self.thrust_axis,
+            self._inertia, self._com, g.attitude, g.rate, wrench,
+        )  # fmt: skip
         if measured_wrench_body is not None and all_plausible(measured_wrench_body):
             wrench = wrench - measured_wrench_body
         self._last = wrench
@@ -146,13 +144,7 @@ class FlightController:
     def attitude_torque(self, R: np.ndarray, omega: np.ndarray, attitude: np.ndarray, angular_velocity: np.ndarray, angular_accel: np.ndarray) -> np.ndarray:
         """Lee's SO(3) law (module docstring): the torque about the centre of mass, body frame,
         for the attitude R (world ← body) and body rate ω to track R_d, ω_d, ω̇_d."""
-        g = self.gains
-        R_rel = R.T.dot(attitude)
-        attitude_error = vee_antisymmetric(R_rel.T)  # ½ vee(R_dᵀR − RᵀR_d), R_rel = RᵀR_d
-        omega_desired = R_rel.dot(angular_velocity)
-        rate_error = omega - omega_desired
-        J = self._inertia
-        return J.dot(-g.attitude * attitude_error - g.rate * rate_error + R_rel.dot(angular_accel) - cross3(omega, omega_desired)) + cross3(omega, J.dot(omega))
+        return _attitude_torque(R, omega, attitude, angular_velocity, angular_accel, self._inertia, self.gains.attitude, self.gains.rate)
 
     def _thrust_axis_attitude(self, force_world: np.ndarray, heading: np.ndarray) -> np.ndarray:
         """R with R u along force_world and the heading of ``heading``'s x axis (Lee et al.)."""
@@ -166,3 +158,58 @@ class FlightController:
         y = y / np.linalg.norm(y)
         virtual = np.column_stack((cross3(y, z), y, z))  # its z axis is where u must point
         return virtual @ R_u.T
+
+
+_NO_AXIS = np.zeros(3)
+"""``thrust_axis`` for the kernels when the vehicle is fully actuated (no projection)."""
+
+
+@numba.njit(cache=True, boundscheck=True)  # setpoint arrays of a wrong shape raise, as they did in numpy
+def _force_world(
+    R, translation, twist_body, position_d, attitude_d, velocity_d, accel_d, angular_velocity_d, angular_accel_d,
+    integral, saturated, k_p, k_v, k_i, integral_limit, period, mass, gravity, out,
+):  # fmt: skip
+    """The translational cascade of the module docstring: writes f_world = m (a_cmd − g) into
+    ``out`` and advances ∫e in place (held while ``saturated``). Returns False, touching nothing,
+    when the pose, twist or setpoint is not plausible (as :func:`all_plausible` of them all)."""
+    total = sum_of_squares(R) + sum_of_squares(translation) + 1.0 + sum_of_squares(twist_body) + sum_of_squares(position_d) + sum_of_squares(attitude_d)
+    total += sum_of_squares(velocity_d) + sum_of_squares(accel_d) + sum_of_squares(angular_velocity_d) + sum_of_squares(angular_accel_d)
+    if not total <= PLAUSIBLE_MAGNITUDE * PLAUSIBLE_MAGNITUDE:  # the homogeneous matrix's last row counts 1
+        return False
+    for i in range(3):
+        position_error = position_d[i] - translation[i]
+        velocity_world = R[i, 0] * twist_body[0] + R[i, 1] * twist_body[1] + R[i, 2] * twist_body[2]
+        if not saturated:
+            integral[i] = min(max(integral[i] + position_error * period, -integral_limit), integral_limit)
+        accel = accel_d[i] + k_v * (velocity_d[i] - velocity_world) + k_p * position_error + k_i * integral[i]
+        out[i] = mass * (accel - gravity[i])
+    return True
+
+
+@numba.njit(cache=True)
+def _cross(a, b):
+    return np.array((a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]))
+
+
+@numba.njit(cache=True, boundscheck=True)  # setpoint arrays of a wrong shape raise, as they did in numpy
+def _attitude_torque(R, omega, attitude, angular_velocity, angular_accel, inertia, k_attitude, k_rate):
+    """Lee's SO(3) torque about the centre of mass (see :meth:`FlightController.attitude_torque`)."""
+    R_rel = np.ascontiguousarray(R.T) @ np.ascontiguousarray(attitude)  # RᵀR_d
+    attitude_error = 0.5 * np.array((R_rel[1, 2] - R_rel[2, 1], R_rel[2, 0] - R_rel[0, 2], R_rel[0, 1] - R_rel[1, 0]))  # ½ vee(R_dᵀR − RᵀR_d)
+    omega_desired = R_rel @ np.ascontiguousarray(angular_velocity)
+    rate_error = omega - omega_desired
+    demand = -k_attitude * attitude_error - k_rate * rate_error + R_rel @ np.ascontiguousarray(angular_accel) - _cross(omega, omega_desired)
+    return inertia @ demand + _cross(omega, inertia @ omega)
+
+
+@numba.njit(cache=True, boundscheck=True)  # setpoint arrays of a wrong shape raise, as they did in numpy
+def _body_wrench(R, twist_body, force_world, attitude, angular_velocity, angular_accel, thrust_axis, inertia, com, k_attitude, k_rate, out):
+    """Writes the body wrench (f_body, τ + c × f_body) into ``out``: f_body = Rᵀ f_world, projected
+    on ``thrust_axis`` unless it is zero (fully actuated), τ Lee's attitude torque."""
+    force_body = np.ascontiguousarray(R.T) @ force_world
+    if thrust_axis[0] != 0.0 or thrust_axis[1] != 0.0 or thrust_axis[2] != 0.0:
+        force_body = (force_body[0] * thrust_axis[0] + force_body[1] * thrust_axis[1] + force_body[2] * thrust_axis[2]) * thrust_axis
+    omega = np.ascontiguousarray(twist_body[3:])
+    torque = _attitude_torque(R, omega, attitude, angular_velocity, angular_accel, inertia, k_attitude, k_rate) + _cross(com, force_body)
+    out[:3] = force_body
+    out[3:] = torque
