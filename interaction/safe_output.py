@@ -24,6 +24,8 @@ import numpy as np
 from interaction.types import Diagnostics, Fault, Limited, TorqueCommand, WrenchCommand
 from interaction.validation import all_plausible
 
+_NO_FAULT = Fault.NONE  # a module constant: an enum member's attribute lookup costs more on the per-tick path
+
 Command = TypeVar("Command", WrenchCommand, TorqueCommand)
 
 
@@ -59,8 +61,8 @@ class SafeOutput(Generic[Command]):
         value, limited = self.limits.apply(value, rate)
         value.setflags(write=False)
         self._last = value
-        self.diagnostics.record(limited, Fault.NONE)
-        return self._command_type(value, limited, Fault.NONE)
+        self.diagnostics.record(limited, _NO_FAULT)
+        return self._command_type(value, limited, _NO_FAULT)
 
     def reset(self) -> None:
         """Forget the held output (e.g. when a controller restarts on a new plant)."""

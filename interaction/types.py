@@ -234,6 +234,9 @@ class Fault(enum.Enum):
     NONFINITE_RESULT = "nonfinite-result"
 
 
+_NO_FAULT, _NOT_LIMITED = Fault.NONE, Limited.NONE  # module constants for the per-tick path (an enum member's lookup costs more)
+
+
 class WrenchCommand(NamedTuple):
     """A wrench for the platform to realise (an immutable record; a NamedTuple for speed).
 
@@ -330,7 +333,7 @@ class Diagnostics:
     def record(self, limited: Limited, fault: Fault) -> None:
         """Count one step's outcome."""
         self.steps += 1
-        if fault is Fault.NONE and limited is Limited.NONE:
+        if fault is _NO_FAULT and limited is _NOT_LIMITED:
             return
         if fault is Fault.INVALID_MEASUREMENT:
             self.invalid_measurements += 1

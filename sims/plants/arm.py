@@ -7,8 +7,8 @@ of :mod:`sims.plants.surfaces`, so a test can choose the environment's stiffness
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import mujoco
 import numpy as np
@@ -190,11 +190,11 @@ class ArmSim:
         (its force is part of the tip's). Call ``mujoco.mj_forward`` afterwards to see their
         generalized force in ``data.qfrc_smooth``.
         """
-        tip = self.data.site_xpos[self._site_tip]
-        force = np.zeros(3) if self.hand is None else np.asarray(self.hand(self.time), dtype=float)
-        if self.environment is not None:
-            force = force - self.environment.into * self._environment_push(tip)
         if self.hand is not None or self.environment is not None:
+            tip = self.data.site_xpos[self._site_tip]
+            force = np.zeros(3) if self.hand is None else np.asarray(self.hand(self.time), dtype=float)
+            if self.environment is not None:
+                force = force - self.environment.into * self._environment_push(tip)
             self._apply_point_force(self._tool_body, tip, force)
         if self.body_push is not None:
             body = self.model.body(self.body_push.body).id
@@ -218,7 +218,9 @@ class ArmSim:
 
     def step_torque(self, torque: np.ndarray, period: float) -> None:
         """Hold joint torques for ``period`` seconds, clipped to the motors' range (``data.ctrl`` is what they apply)."""
-        np.clip(torque, self.torque_lower, self.torque_upper, out=self.data.ctrl)
+        ctrl = self.data.ctrl
+        np.maximum(torque, self.torque_lower, out=ctrl)  # the clip as two ufuncs (np.clip costs more on six entries)
+        np.minimum(ctrl, self.torque_upper, out=ctrl)
         substeps = physics_substeps(period, self.physics_period)
         for substep in range(substeps):
             self.apply_external_forces()
@@ -288,7 +290,7 @@ class ArmSim:
         orientation all belong to the state at which the last physics step evaluated them (half a
         millisecond old, like a sensor's latency); the compensation uses that same state."""
         sample = self.sensor_frame_sample()
-        return TOOL_SENSOR.wrench_at_tip(sample.wrench_sensor, pin.Motion(sample.twist_sensor), pin.Motion(sample.accel_sensor), sample.R_world_sensor, self._gravity)
+        return TOOL_SENSOR.wrench_at_tip(sample.wrench_sensor, sample.twist_sensor, sample.accel_sensor, sample.R_world_sensor, self._gravity)
 
     def sensor_frame_sample(self) -> SensorFrameSample:
         """The F/T sensor's ideal reading and its frame's motion and attitude, all at the state the last

@@ -12,13 +12,12 @@ acceleration (as IMU-equipped sensors compensate), then moved to the tip.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
+import numba
 import numpy as np
 import pinocchio as pin
-
-_ZERO3 = np.zeros(3)
 
 
 class SensorFrameSample(NamedTuple):
@@ -48,17 +47,42 @@ class ForceTorqueSensor:
 
     tool_inertia: pin.Inertia
     T_sensor_tip: pin.SE3
+    _inertia_matrix: np.ndarray = field(init=False, repr=False, compare=False)
+    _force_to_tip: np.ndarray = field(init=False, repr=False, compare=False)
 
-    def wrench_at_tip(self, sensordata: np.ndarray, twist: pin.Motion, accel: pin.Motion, R_world_sensor: np.ndarray, gravity_world: np.ndarray) -> np.ndarray:
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_inertia_matrix", self.tool_inertia.matrix())  # I as a 6 × 6 (linear first)
+        object.__setattr__(self, "_force_to_tip", self.T_sensor_tip.inverse().dualAction)  # a wrench about S, in S → about the tip, in the tip frame
+
+    def wrench_at_tip(self, sensordata: np.ndarray, twist: np.ndarray, accel: np.ndarray, R_world_sensor: np.ndarray, gravity_world: np.ndarray) -> np.ndarray:
         """W_ext about the tip, tip frame [N, N·m].
 
         Args:
             sensordata: (force, torque) of the MuJoCo sensors at the site.
-            twist, accel: the sensor frame's body twist and spatial acceleration (LOCAL).
+            twist, accel: the sensor frame's body twist (v, ω) and spatial acceleration (LOCAL).
             R_world_sensor: the sensor frame's orientation in the world.
             gravity_world: gravitational acceleration [m/s²].
         """
-        accel_gravity = pin.Motion(R_world_sensor.T.dot(gravity_world), _ZERO3)
-        inertia = self.tool_inertia
-        tool_wrench = inertia * (accel - accel_gravity) + twist.cross(inertia * twist)
-        return self.T_sensor_tip.actInv(tool_wrench - pin.Force(sensordata)).vector
+        wrench = np.empty(6)
+        _external_wrench_at_tip(self._inertia_matrix, self._force_to_tip, sensordata, twist, accel, R_world_sensor, gravity_world, wrench)
+        return wrench
+
+
+@numba.njit(cache=True, boundscheck=True)
+def _external_wrench_at_tip(inertia, force_to_tip, sensordata, twist, accel, R_world_sensor, gravity_world, out):
+    """Writes X (I (a − a_g) + v ×* (I v) − W_s) into ``out`` (the module docstring's W_ext, then X
+    the dual adjoint to the tip), with a_g = (Rᵀ g, 0) and v ×* (f, n) = (ω × f, ω × n + v × f)."""
+    relative_accel = accel.copy()
+    for k in range(3):
+        relative_accel[k] -= R_world_sensor[0, k] * gravity_world[0] + R_world_sensor[1, k] * gravity_world[1] + R_world_sensor[2, k] * gravity_world[2]
+    momentum = inertia @ np.ascontiguousarray(twist)
+    f, n = momentum[:3], momentum[3:]
+    v0, v1, v2, w0, w1, w2 = twist[0], twist[1], twist[2], twist[3], twist[4], twist[5]
+    wrench_sensor = inertia @ relative_accel - np.ascontiguousarray(sensordata)
+    wrench_sensor[0] += w1 * f[2] - w2 * f[1]
+    wrench_sensor[1] += w2 * f[0] - w0 * f[2]
+    wrench_sensor[2] += w0 * f[1] - w1 * f[0]
+    wrench_sensor[3] += w1 * n[2] - w2 * n[1] + v1 * f[2] - v2 * f[1]
+    wrench_sensor[4] += w2 * n[0] - w0 * n[2] + v2 * f[0] - v0 * f[2]
+    wrench_sensor[5] += w0 * n[1] - w1 * n[0] + v0 * f[1] - v1 * f[0]
+    out[:] = force_to_tip @ wrench_sensor

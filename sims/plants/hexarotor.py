@@ -7,8 +7,8 @@ actuator filter (30 ms). A wall is a plate of :mod:`sims.plants.surfaces` facing
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import mujoco
 import numpy as np
@@ -70,7 +70,7 @@ class HexSim:
         self._ft_site = model.site("ft_site").id
         self._tip_geom = model.geom("probe_tip_geom").id
         self._ft_slice = force_torque_slice(model)
-        self._T_body_ft = pin.SE3(np.eye(3), model.body_pos[self._probe].copy())
+        self._motion_to_ft = pin.SE3(np.eye(3), model.body_pos[self._probe].copy()).inverse().action  # a body twist → the F/T frame's (6 × 6)
         self.wind: Callable[[float], np.ndarray] | None = None
         """Optional wind force profile t -> force at the CoM, world frame [N]."""
         self.hand: Callable[[float], np.ndarray] | None = None
@@ -79,6 +79,7 @@ class HexSim:
         """Rotors that produce no thrust whatever they are commanded (a failure)."""
         self._floor = model.geom("floor").id
         self._rotation = np.empty(9)
+        self._gravity = model.opt.gravity.copy()
         self.reset(T_world_body)
 
     def reset(self, T_world_body: pin.SE3, thrusts: np.ndarray | None = None) -> None:
@@ -136,10 +137,10 @@ class HexSim:
         T = self.T_world_body
         twist_body = np.concatenate((T.rotation.T.dot(self.data.qvel[:3]), self.data.qvel[3:6]))
         R_sensed, accel_body, twist_ft, accel_ft = self._sensed_motion()
-        wrench = PROBE_SENSOR.wrench_at_tip(self.data.sensordata[self._ft_slice], twist_ft, accel_ft, R_sensed, self.model.opt.gravity)
+        wrench = PROBE_SENSOR.wrench_at_tip(self.data.sensordata[self._ft_slice], twist_ft, accel_ft, R_sensed, self._gravity)
         return VehicleState(T, twist_body, accel_body, wrench, self.data.act[:6].copy())
 
-    def _sensed_motion(self) -> tuple[np.ndarray, np.ndarray, pin.Motion, pin.Motion]:
+    def _sensed_motion(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """R_world_body, the body's spatial acceleration, and the sensor frame's twist and
         acceleration, at the state the last physics step evaluated the F/T reading."""
         R_sensed = self.data.xmat[self._body].reshape(3, 3)
@@ -147,13 +148,13 @@ class HexSim:
         # MuJoCo free joint: linear acceleration in world, angular in body; the body's spatial
         # acceleration (LOCAL) is (Rᵀ p̈ − ω × Rᵀ ṗ, ω̇).
         accel_body = np.concatenate((R_sensed.T.dot(self.data.qacc[:3]) - cross3(twist_sensed[3:], twist_sensed[:3]), self.data.qacc[3:6]))
-        return R_sensed, accel_body, self._T_body_ft.actInv(pin.Motion(twist_sensed)), self._T_body_ft.actInv(pin.Motion(accel_body))
+        return R_sensed, accel_body, self._motion_to_ft.dot(twist_sensed), self._motion_to_ft.dot(accel_body)
 
     def sensor_frame_sample(self) -> SensorFrameSample:
         """The probe sensor's ideal reading and its frame's motion and attitude (the sensor frame's
         axes are the body's), at the state the last physics step evaluated them."""
         R_sensed, _, twist_ft, accel_ft = self._sensed_motion()
-        return SensorFrameSample(self.data.sensordata[self._ft_slice].copy(), twist_ft.vector, accel_ft.vector, R_sensed.copy())
+        return SensorFrameSample(self.data.sensordata[self._ft_slice].copy(), twist_ft, accel_ft, R_sensed.copy())
 
     def actuator_wrench_body(self) -> np.ndarray:
         """Ground truth: the wrench (f, τ) the rotors applied on the last physics step, body frame,
@@ -185,7 +186,7 @@ def vehicle_on_ground(scene: str = "open", xy=(0.0, 0.0), *, timestep: float = 0
     if scene not in ("open", "wall"):
         raise ValueError(f"scene must be 'open' or 'wall', got {scene!r}")
     sim = HexSim(build_hexarotor_model(wall() if scene == "wall" else None, timestep=timestep), pin.SE3(np.eye(3), np.array((xy[0], xy[1], 0.3))))
-    for _ in range(int(round(1.0 / timestep))):  # one second to come to rest
+    for _ in range(round(1.0 / timestep)):  # one second to come to rest
         sim.step(np.zeros(6), timestep)
     sim.data.time = 0.0
     return sim
