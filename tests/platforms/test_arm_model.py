@@ -72,6 +72,35 @@ def test_task_dynamics_reproduce_the_joint_dynamics(arm, rng) -> None:
         )
 
 
+def test_task_space_equals_the_plain_operational_space_terms(arm, rng) -> None:
+    """Tool twist, J, J̇q̇, g, c, Λ, μ, γ of one update equal, to 1e-10, the plain computation from
+    computeAllTerms, getFrameVelocity, RNEA's gravity and explicit inverses (``baseline.osc_step``'s terms)."""
+    model, data, fid = arm.pinocchio, arm.pinocchio.createData(), arm.tool_frame_id
+    task = ArmTaskSpace(arm)
+    for _ in range(20):
+        q, dq = HOME + rng.uniform(-0.5, 0.5, 6), rng.normal(size=6)
+        assert task.update(q, dq) and task.regularized_modes == 0
+        pin.computeAllTerms(model, data, q, dq)
+        jacobian = pin.getFrameJacobian(model, data, fid, pin.LOCAL)
+        jdot_qdot = pin.getFrameAcceleration(model, data, fid, pin.LOCAL).vector  # q̈ = 0
+        twist = pin.getFrameVelocity(model, data, fid, pin.LOCAL).vector
+        mass = np.triu(data.M) + np.triu(data.M, 1).T
+        gravity = pin.computeGeneralizedGravity(model, model.createData(), q)
+        bias = pin.rnea(model, model.createData(), q, dq, np.zeros(6)) - gravity + arm.joint_damping * dq
+        mass_inverse = np.linalg.inv(mass)
+        inertia = np.linalg.inv(jacobian @ mass_inverse @ jacobian.T)
+        scale = np.abs(inertia).max()
+        np.testing.assert_allclose(task.twist_tool, twist, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(task.jacobian, jacobian, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(task.accel_bias, jdot_qdot, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(task.gravity_torque, gravity, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(task.bias_torque, bias, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(task.minv_jt, mass_inverse @ jacobian.T, rtol=0, atol=1e-10 * np.abs(mass_inverse).max())
+        np.testing.assert_allclose(task.dynamics.inertia, inertia, rtol=0, atol=1e-10 * scale)
+        np.testing.assert_allclose(task.dynamics.bias_wrench, inertia @ (jacobian @ mass_inverse @ bias - jdot_qdot), rtol=0, atol=1e-10 * scale)
+        np.testing.assert_allclose(task.dynamics.gravity_wrench, inertia @ jacobian @ mass_inverse @ gravity, rtol=0, atol=1e-10 * scale)
+
+
 @pytest.mark.parametrize(("name", "joint", "value"), [("wrist", 4, 0.0), ("elbow", 2, 0.0), ("shoulder", None, None)])
 def test_regularisation_keeps_inertia_and_torques_bounded_near_singularities(arm, name, joint, value) -> None:
     """Approaching a singularity, ‖Λ‖ stays ≤ κ_max/s₁ and the torques for a bounded wrench stay bounded."""
