@@ -90,8 +90,14 @@ def impedance_wrench(
         wrench_ext: measured W_ext.
         accel_measured: measured V̇ (JOINT_DYNAMICS only).
     """
+    accel = _NO_ACCEL[: error_rate.shape[0]] if accel_measured is None else accel_measured
+    return _coded_wrench(_FORMULATION_CODES[formulation], gains, dynamics, restoring_wrench, error_rate, accel_feedforward, wrench_ext, accel)
+
+
+def _coded_wrench(code, gains, dynamics, restoring_wrench, error_rate, accel_feedforward, wrench_ext, accel_measured):
+    """:func:`impedance_wrench` with the formulation as its kernel code and every argument given (the per-tick path)."""
     return _formulation_wrench(
-        _FORMULATION_CODES[formulation],
+        code,
         gains.inertia,
         gains.inertia_inv,
         gains.damping,
@@ -102,7 +108,7 @@ def impedance_wrench(
         error_rate,
         accel_feedforward,
         wrench_ext,
-        _NO_ACCEL[: error_rate.shape[0]] if accel_measured is None else accel_measured,
+        accel_measured,
     )
 
 
@@ -219,7 +225,8 @@ class SpatialImpedance(_Impedance):
         accel_measured = self._accel_measured(state.accel_tool)
         T = state.T_world_tool
         twist = state.twist_tool
-        if not (reference.is_plausible and plausible_pose_measurement(T.rotation, T.translation, twist, state.wrench_ext_tool, _ZERO6 if accel_measured is None else accel_measured)):
+        accel = _ZERO6 if accel_measured is None else accel_measured  # zeros: not measured (read by JOINT_DYNAMICS only)
+        if not (reference.is_plausible and plausible_pose_measurement(T.rotation, T.translation, twist, state.wrench_ext_tool, accel)):
             return self._output.hold(Fault.INVALID_MEASUREMENT, twist)
         H = reference.T_world_desired.actInv(T)
         if reference.is_static:
@@ -228,19 +235,5 @@ class SpatialImpedance(_Impedance):
             twist_desired_tool = H.actInv(pin.Motion(reference.twist_desired))  # Ad_G V_d, G = H⁻¹
             error_rate = twist - twist_desired_tool.vector
             accel_feedforward = (H.actInv(pin.Motion(reference.accel_desired)) - pin.Motion(twist).cross(twist_desired_tool)).vector
-        gains = self.gains
-        wrench = _formulation_wrench(
-            self._formulation_code,
-            gains.inertia,
-            gains.inertia_inv,
-            gains.damping,
-            dynamics.inertia,
-            dynamics.bias_wrench,
-            dynamics.gravity_wrench,
-            self.spring.restoring_wrench(H),
-            error_rate,
-            accel_feedforward,
-            state.wrench_ext_tool,
-            _NO_ACCEL if accel_measured is None else accel_measured,
-        )
+        wrench = _coded_wrench(self._formulation_code, self.gains, dynamics, self.spring.restoring_wrench(H), error_rate, accel_feedforward, state.wrench_ext_tool, accel)
         return self._output.finish(wrench, twist)
