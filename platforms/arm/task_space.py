@@ -135,7 +135,11 @@ class ArmTaskSpace:
     def tool_state(self, wrench_ext_tool: np.ndarray, joint_accel: np.ndarray | None = None) -> ToolState:
         """The core's measured state of the tool frame (6-D task frame only).
 
-        With a measured q̈ the tool's body acceleration V̇ = J q̈ + J̇ q̇ is filled in too.
+        With a measured q̈ the tool's body acceleration V̇ = J q̈ + J̇ q̇ is filled in too. The
+        wrench is the caller's (a sensor's), so its shape is checked here; pose, twist and V̇ are
+        this update's.
         """
+        if not isinstance(wrench_ext_tool, np.ndarray) or wrench_ext_tool.shape != (6,):
+            raise ShapeError(f"wrench_ext_tool must be a numpy array of shape (6,), got {getattr(wrench_ext_tool, 'shape', type(wrench_ext_tool).__name__)}")
         accel = None if joint_accel is None else self.jacobian @ joint_accel + self.accel_bias
         return ToolState.trusted(self.T_world_tool, self.twist_tool, wrench_ext_tool, accel)

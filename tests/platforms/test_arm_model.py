@@ -219,3 +219,15 @@ def test_body_push_is_the_point_force_pinocchio_predicts(arm) -> None:
     point_jacobian = jacobian[:3] - pin.skew(lever) @ jacobian[3:]
     np.testing.assert_allclose(applied[:6], point_jacobian.T @ force, atol=1e-9)
     assert np.all(np.abs(applied[:3]) > 1.0) and np.all(np.abs(applied[3:6]) < 1e-9)
+
+
+def test_tool_state_refuses_a_wrench_of_the_wrong_shape(arm) -> None:
+    """The F/T wrench is the caller's: a (1,) or (7,) array or a list raises ShapeError instead of broadcasting in the law."""
+    from interaction.errors import ShapeError
+
+    task = ArmTaskSpace(arm)
+    task.update(HOME, np.zeros(6))
+    for wrench in (np.zeros(1), np.zeros(7), [0.0] * 6):
+        with pytest.raises(ShapeError):
+            task.tool_state(wrench)
+    assert task.tool_state(np.zeros(6)).wrench_ext_tool.shape == (6,)
