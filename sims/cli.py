@@ -144,12 +144,13 @@ _OWNER_GRACE = click.option(
 @main.command("px4-bridge")
 @click.option("--port", type=click.IntRange(1, 65535), default=4560, show_default=True, help="TCP port PX4 connects to (4560 + instance).")
 @_SCENE
+@click.option("--ft-link", type=click.IntRange(1, 65535), default=None, help="Send the probe's F/T (TOOL_WRENCH) to this UDP port on 127.0.0.1.")
 @_MAX_WALL_TIME
-def px4_bridge_command(port: int, scene: str, max_wall_time: float | None) -> None:
+def px4_bridge_command(port: int, scene: str, ft_link: int | None, max_wall_time: float | None) -> None:
     """Physics for real PX4 SITL (simulator_mavlink): start this first, then PX4 (see sims.bridges.px4)."""
     from sims.bridges.px4 import Px4Bridge
 
-    _serve(Px4Bridge(port, scene=scene), f"px4-bridge: listening on tcp 127.0.0.1:{port}; start PX4 with the airframe from `interact sitl-files`", max_wall_time)
+    _serve(Px4Bridge(port, scene=scene, ft_link=f"udpout:127.0.0.1:{ft_link}" if ft_link else None), f"px4-bridge: listening on tcp 127.0.0.1:{port}; start PX4 with the airframe from `interact sitl-files`", max_wall_time)
 
 
 @main.command("ardupilot-bridge")
@@ -166,19 +167,29 @@ def ardupilot_bridge_command(port: int, scene: str, max_wall_time: float | None)
 @main.command("sitl-flight")
 @click.argument("autopilot", type=click.Choice(["px4", "ardupilot"]))
 @_SCENE
-@click.option("--task", type=click.Choice(["hover"]), default="hover", show_default=True, help="Arm, take off to 2 m, hold 30 s, land, disarm.")
+@click.option(
+    "--task", type=click.Choice(["hover", "wall"]), default=None, help="hover: arm, take off to 2 m, hold 30 s, land. wall (PX4, --scene wall): touch with 5 N, hold 10 s, slide 0.3 m, retreat, land. Default: the scene's."
+)
 @click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object instead of the table.")
-def sitl_flight_command(autopilot: str, scene: str, task: str, as_json: bool) -> None:
-    """Fly real PX4 / ArduPilot SITL (PX4_SITL_BUILD / ARDUPILOT_SITL_BIN) on its bridge and report (see sims.rigs.sitl_flight)."""
+def sitl_flight_command(autopilot: str, scene: str, task: str | None, as_json: bool) -> None:
+    """Fly real PX4 / ArduPilot SITL (PX4_SITL_BUILD / ARDUPILOT_SITL_BIN) on its bridge and report (see sims.rigs.sitl_flight, sims.rigs.px4_wall)."""
     from sims.rigs import sitl_flight
     from sims.tooling.report import ScenarioReport
 
+    task = task or ("wall" if scene == "wall" else "hover")
+    if task == "wall" and (autopilot, scene) != ("px4", "wall"):
+        raise click.UsageError("the wall task flies on PX4 in the wall scene only (sitl-flight px4 --scene wall): ArduPilot's 6DoF frame takes no attitude target (README, SITL)")
     try:
         {"px4": sitl_flight.px4_build, "ardupilot": sitl_flight.ardupilot_binary}[autopilot]()
     except sitl_flight.MissingBuild as error:
         raise click.UsageError(str(error)) from None
-    report = ScenarioReport(f"sitl-{autopilot}-{task}")
-    sitl_flight.fly_hover(autopilot, scene, report)
+    report = ScenarioReport("hex-px4-wall" if task == "wall" else f"sitl-{autopilot}-{task}")
+    if task == "wall":
+        from sims.rigs.px4_wall import fly_px4_wall
+
+        fly_px4_wall(report)
+    else:
+        sitl_flight.fly_hover(autopilot, scene, report)
     click.echo(json.dumps(report.to_json()) if as_json else report.render())
     for note in report.notes if as_json else ():  # the autopilot's warnings, which the JSON contract has no field for
         click.echo(f"note: {note}", err=True)

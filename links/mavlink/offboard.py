@@ -128,6 +128,10 @@ class OffboardClient:
         """Telemetry messages dropped because a value was not finite (the last valid state is kept)."""
         self._boot = time.monotonic()
         self._last_heartbeat_sent = -math.inf
+        self.origin_world = np.zeros(3)
+        """Where the vehicle's local NED origin lies in the package's world frame [m] (ENU): added to
+        every ODOMETRY position, taken off every position setpoint. Zero for the stand-in; real PX4
+        puts its origin where its estimator started."""
 
     # ------------------------------------------------------------------ receiving
 
@@ -188,7 +192,7 @@ class OffboardClient:
             self.invalid_messages += 1  # keep the last valid state; a law never sees NaN (or a guessed frame) from here
             return
         velocity_body = frames.frd_to_body(velocity) if m.child_frame_id == mavlink.MAV_FRAME_BODY_FRD else frames.ned_to_body(velocity, R)
-        t.T_world_body = pin.SE3(R, frames.ned_to_world(position))
+        t.T_world_body = pin.SE3(R, frames.ned_to_world(position) + self.origin_world)
         t.twist_body = np.concatenate((velocity_body, frames.frd_to_body(rates)))
         t.time = m.time_usec * 1e-6
 
@@ -318,7 +322,7 @@ class OffboardClient:
 
     def send_position_target(self, position_world: np.ndarray, yaw_world: float, velocity_world: np.ndarray | None = None, accel_world: np.ndarray | None = None) -> None:
         """(a) Position [m] (+ velocity [m/s], acceleration [m/s²] feed-forward) and yaw [rad], world ENU."""
-        p = frames.world_to_ned(position_world)
+        p = frames.world_to_ned(np.asarray(position_world) - self.origin_world)
         moving = velocity_world is not None or accel_world is not None
         v = frames.world_to_ned(velocity_world) if velocity_world is not None else np.zeros(3)
         a = frames.world_to_ned(accel_world) if accel_world is not None else np.zeros(3)

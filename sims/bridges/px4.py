@@ -11,6 +11,13 @@ client and retries until the bridge listens). Protocol, as PX4 v1.16 speaks it:
   (fix 3D, 12 satellites, NED velocities in cm/s), HIL_STATE_QUATERNION (ground truth).
 * Clock: free-run in real time until the first actuator message, then lockstep: one 4 ms physics
   step per actuator message, the sensors of the new instant sent straight back.
+* With an ``ft_link`` (``--ft-link PORT``: ``udpout:127.0.0.1:PORT``), the probe's F/T on a second MAVLink link,
+  every physics step, for the offboard controller (PX4 has no F/T input): TOOL_WRENCH from component
+  :data:`FT_MEASURED`, the realistic sensor (:data:`~sims.plants.ft_sensor_model.MINI45` with the rotors'
+  vibration, through :func:`~sims.rigs.probe_ft.probe_pipeline`, tared on the ground), and from
+  component :data:`FT_TRUTH` the ideal wrench and the true pose (ODOMETRY, world NED, velocity body
+  FRD): ground truth, for figures only. Both wrenches are about the probe tip in body FRD axes, as the
+  stand-in vehicle sends TOOL_WRENCH.
 
 Thrust is linear in the control (PX4's THR_MDL_FAC = 0): f_i = u_i f_max. The airframe file that
 matches the MJCF geometry comes from :mod:`sims.bridges.sitl_files`. Sensor noise is on (PX4 flags
@@ -25,12 +32,17 @@ import socket
 import threading
 import time
 
+import mujoco
 import numpy as np
 
+from links.mavlink import frames
 from links.mavlink.endpoint import MavlinkEndpoint, mavlink
 from platforms.hexarotor import HexarotorModel
-from sims.plants.hexarotor import vehicle_on_ground
+from sims.plants.ft_sensor_model import HEXAROTOR_VIBRATION, MINI45, RealisticFtSensor
+from sims.plants.hexarotor import HexSim, VehicleState, vehicle_on_ground
 from sims.plants.hexarotor_sensors import HexSensors
+from sims.rigs.probe_ft import RealisticProbeSim
+from sims.rigs.tunings import HEX_PERIOD
 
 PHYSICS_PERIOD = 0.004  # [s] per actuator message in lockstep (PX4's 250 Hz)
 GPS_PERIOD = 0.1  # [s]
@@ -39,6 +51,9 @@ FIELDS_UPDATED = 0x1BFF  # what PX4 expects: accel, gyro, mag, abs pressure, pre
 ARMED = 128  # HIL_ACTUATOR_CONTROLS.mode: MAV_MODE_FLAG_SAFETY_ARMED
 LOCKSTEP = 1  # HIL_ACTUATOR_CONTROLS.flags bit 0
 PX4_GONE_AFTER = 2.0  # [s] of wall time without an actuator message in lockstep: PX4 stopped; wait for the next
+FT_MEASURED = mavlink.MAV_COMP_ID_USER1  # the F/T link's component for the realistic sensor's reading
+FT_TRUTH = mavlink.MAV_COMP_ID_USER2  # … and for the ground truth (ideal wrench, true pose)
+FT_SENSOR_SEED = 41  # the realistic sensor's draw (bias, drift, noise) when the bridge runs noiseless
 
 
 class Px4Bridge:
@@ -48,12 +63,15 @@ class Px4Bridge:
         port: TCP port to listen on (4560 + PX4 instance).
         scene: "open" or "wall".
         noise_seed: seed of the sensor noise (None: noiseless, for tests that compare exactly).
+        ft_link: pymavlink address of the F/T link (``udpout:127.0.0.1:PORT``, loopback), or None for none.
     """
 
-    def __init__(self, port: int = 4560, *, scene: str = "open", noise_seed: int | None = 0, start_xy=(0.0, 0.0)) -> None:
+    def __init__(self, port: int = 4560, *, scene: str = "open", noise_seed: int | None = 0, start_xy=(0.0, 0.0), ft_link: str | None = None) -> None:
         self.model = HexarotorModel.load()
         self._scene, self._start_xy, self._noise_seed = scene, start_xy, noise_seed
         self.link = MavlinkEndpoint(f"tcpin:127.0.0.1:{port}", system_id=1, component_id=mavlink.MAV_COMP_ID_ALL)
+        self.ft_measured = MavlinkEndpoint(ft_link, system_id=1, component_id=FT_MEASURED) if ft_link else None
+        self.ft_truth = MavlinkEndpoint(ft_link, system_id=1, component_id=FT_TRUTH) if ft_link else None
         self.actuator_messages = 0
         self.restarts = 0
         """Times PX4 went away in lockstep and the bridge started over for the next one."""
@@ -64,6 +82,11 @@ class Px4Bridge:
     def _reset(self) -> None:
         """A vehicle at rest on its landing gear, sim time 0, free-running (before PX4's first actuator message)."""
         self.sim = vehicle_on_ground(self._scene, self._start_xy)
+        if self.ft_measured is not None:  # the same vehicle at rest, read through the realistic probe sensor (tared on the ground)
+            seed = FT_SENSOR_SEED if self._noise_seed is None else self._noise_seed
+            probe = RealisticProbeSim(self.sim.model, self.sim.T_world_body, sensor=RealisticFtSensor(MINI45, seed=seed, vibration=HEXAROTOR_VIBRATION))
+            mujoco.mj_copyData(probe.data, self.sim.model, self.sim.data)
+            self.sim = probe
         self.sensors = HexSensors(self.model, noise_seed=self._noise_seed)
         self.lockstep = False
         """True once PX4 sent an actuator message with the lockstep flag."""
@@ -103,9 +126,27 @@ class Px4Bridge:
         return np.clip(controls, 0.0, 1.0) * self.model.thrust_max
 
     def step(self, thrusts: np.ndarray) -> None:
-        """One physics period, then the sensors of the new instant."""
-        self.sim.step(thrusts, PHYSICS_PERIOD)
+        """One physics period (in steps of the probe pipeline's period), then the sensors of the new instant."""
+        for _ in range(SUBSTEPS):
+            self.sim.step(thrusts, HEX_PERIOD)
         self.send_sensors()
+        if self.ft_measured is not None:
+            self.send_probe_wrench()
+
+    def send_probe_wrench(self) -> None:
+        """The F/T link's messages of this instant: the realistic reading, then the ground truth."""
+        usec = round(self.sim.time * 1e6)
+        ideal = HexSim.state(self.sim)
+        for link, state in ((self.ft_measured, self.sim.state()), (self.ft_truth, ideal)):
+            force_frd, torque_frd = probe_wrench_body_frd(state, self.model.body.T_body_tool.rotation)
+            link.mav.tool_wrench_send(usec, force_frd, torque_frd)
+        T = ideal.T_world_body
+        q = frames.quaternion_wxyz(frames.rotation_to_ned_frd(T.rotation))
+        nan21 = [math.nan] * 21
+        self.ft_truth.mav.odometry_send(
+            usec, mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_BODY_FRD, *frames.world_to_ned(T.translation), q,
+            *frames.body_to_frd(ideal.twist_body[:3]), *frames.body_to_frd(ideal.twist_body[3:]), nan21, nan21, 0, mavlink.MAV_ESTIMATOR_TYPE_NAIVE, 100,
+        )
 
     def send_sensors(self) -> None:
         state = self.sim.state()
@@ -166,3 +207,14 @@ class Px4Bridge:
 
     def close(self) -> None:
         self.link.close()
+        for link in (self.ft_measured, self.ft_truth):
+            if link is not None:
+                link.close()
+
+
+SUBSTEPS = round(PHYSICS_PERIOD / HEX_PERIOD)  # the probe pipeline samples once per HEX_PERIOD
+
+
+def probe_wrench_body_frd(state: VehicleState, R_body_tool: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The tip wrench (about the tip, tool axes) in body FRD axes, still about the tip: TOOL_WRENCH's force and torque."""
+    return frames.body_to_frd(R_body_tool @ state.wrench_ext_tool[:3]), frames.body_to_frd(R_body_tool @ state.wrench_ext_tool[3:])

@@ -102,9 +102,9 @@ def autopilot_process(command: list[str], cwd: Path, env: dict | None = None) ->
 
 
 @contextlib.contextmanager
-def bridge_process(autopilot: str, scene: str) -> Iterator[subprocess.Popen]:
-    """``interact px4-bridge`` / ``interact ardupilot-bridge`` as a child, returned once it listens."""
-    with child_process(interact_command(f"{autopilot}-bridge", "--scene", scene, "--max-wall-time", str(MAX_FLIGHT_WALL_TIME))) as process:
+def bridge_process(autopilot: str, scene: str, *options: str) -> Iterator[subprocess.Popen]:
+    """``interact px4-bridge`` / ``interact ardupilot-bridge`` (with ``options``) as a child, returned once it listens."""
+    with child_process(interact_command(f"{autopilot}-bridge", "--scene", scene, "--max-wall-time", str(MAX_FLIGHT_WALL_TIME), *options)) as process:
         deadline = time.monotonic() + 60.0  # a fresh environment compiles the plant's kernels first
         while "listening" not in read(process.log):
             if process.poll() is not None or time.monotonic() > deadline:
@@ -114,9 +114,9 @@ def bridge_process(autopilot: str, scene: str) -> Iterator[subprocess.Popen]:
 
 
 @contextlib.contextmanager
-def px4_sitl(scene: str) -> Iterator[str]:
-    """The bridge, then PX4 with the shipped airframe in a fresh working directory; yields the
-    client's address. Removes PX4's ``/tmp/px4-sock-0`` afterwards."""
+def px4_sitl(scene: str, ft_port: int | None = None) -> Iterator[str]:
+    """The bridge (sending the probe's F/T to 127.0.0.1:``ft_port``, if given), then PX4 with the shipped
+    airframe in a fresh working directory; yields the client's address. Removes PX4's ``/tmp/px4-sock-0`` afterwards."""
     build = px4_build()
     with tempfile.TemporaryDirectory(prefix="sitl-flight-px4-") as directory:
         wd = Path(directory)
@@ -125,7 +125,7 @@ def px4_sitl(scene: str) -> Iterator[str]:
         env = dict(os.environ, PX4_SIM_MODEL=PX4_MODEL)
         env.pop("PX4_SYS_AUTOSTART", None)
         try:
-            with bridge_process("px4", scene), autopilot_process([str(build / "bin" / "px4"), "-d", "-w", str(wd), str(wd / "etc")], wd, env):
+            with bridge_process("px4", scene, *(("--ft-link", str(ft_port)) if ft_port else ())), autopilot_process([str(build / "bin" / "px4"), "-d", "-w", str(wd), str(wd / "etc")], wd, env):
                 yield PX4_OFFBOARD
         finally:
             with contextlib.suppress(FileNotFoundError):

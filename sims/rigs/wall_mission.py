@@ -16,7 +16,7 @@ from typing import Protocol
 import numpy as np
 import pinocchio as pin
 
-from interaction import HybridMotionForce, MotionGains, PoseReference
+from interaction import ForceGains, HybridMotionForce, MotionGains, PoseReference
 from interaction.trajectory import ContactSeekingForce, GeodesicMove
 from interaction.types import LawStep
 from platforms.hexarotor.flight_controller import FlightSetpoint
@@ -130,6 +130,10 @@ def wall_mission(
     slide: float = 0.31,
     slide_speed: float = 0.05,
     start_body: pin.SE3 = WALL_START_BODY,
+    period: float = HEX_PERIOD,
+    approach_gap: float = 0.02,
+    force_gains: ForceGains = WALL_FORCE_GAINS,
+    search_force: float = 1.5,
     stop_after_contact: float = math.inf,
     duration: float = math.inf,
     scene: SceneRecording | None = None,
@@ -138,7 +142,9 @@ def wall_mission(
     """Approach the wall from ``start_body``, touch, hold 5 N for ``hold`` s, slide, retreat.
 
     Figures from first contact to the start of the retreat; the vehicle's clock starts anywhere.
-    ``stop_after_contact`` ends the task that long after the first contact (fault injection:
+    ``period`` [s] is the controller's (one ``fly``/``interact`` call each); the approach stops with the
+    tip ``approach_gap`` [m] short of the wall; ``force_gains`` are the hybrid law's force loop's,
+    ``search_force`` [N] its demand until the first contact. ``stop_after_contact`` ends the task that long after the first contact (fault injection:
     the controller goes silent while pressing on the wall). A finite ``duration`` [s] ends the
     run then: cut before the retreat, every figure is NaN (incomplete). A ``scene`` records the
     probe tip's desired frame (the approach's, the contact's and the retreat's reference) on its ticks;
@@ -147,11 +153,11 @@ def wall_mission(
     T_body_tool = vehicle().body.T_body_tool
     tip_start = (start_body * T_body_tool).translation
     t0 = craft.time
-    approach_goal = start_body * pin.SE3(np.eye(3), np.array((WALL_X - 0.02 - tip_start[0], 0.0, 0.0)))
+    approach_goal = start_body * pin.SE3(np.eye(3), np.array((WALL_X - approach_gap - tip_start[0], 0.0, 0.0)))
     approach = GeodesicMove(start_body, approach_goal, 3.0, start_time=t0)
     t_contact_phase, slide_time = t0 + 4.0, slide / slide_speed
-    law = HybridMotionForce(probe_axis_constraint(), motion_gains=MotionGains.critically_damped(WALL_MOTION_FREQUENCY, 6), force_gains=WALL_FORCE_GAINS, period=HEX_PERIOD)
-    setpoint = ContactSeekingForce(WALL_FORCE, search=1.5, threshold=0.5, ramp=0.5)
+    law = HybridMotionForce(probe_axis_constraint(), motion_gains=MotionGains.critically_damped(WALL_MOTION_FREQUENCY, 6), force_gains=force_gains, period=period)
+    setpoint = ContactSeekingForce(WALL_FORCE, search=search_force, threshold=0.5, ramp=0.5)
     hold_reference: PoseReference | None = None
     slide_move: GeodesicMove | None = None
     retreat: GeodesicMove | None = None
@@ -159,7 +165,7 @@ def wall_mission(
     times, forces, off_normal, tip_y, demands = [], [], [], [], []
     demand = math.nan
     end = t_contact_phase + 12.0 + hold + slide_time + 3.0
-    steps = int(round((min(end, t0 + duration) - t0) / HEX_PERIOD))
+    steps = int(round((min(end, t0 + duration) - t0) / period))
     for k in range(steps):
         t = craft.time
         if t < t_contact_phase:
