@@ -330,6 +330,44 @@ def test_px4_bridge_starts_over_when_px4_goes_away(model) -> None:
             second.close()
 
 
+def test_px4_bridge_ft_link_carries_the_probe_wrench_in_body_frd(model) -> None:
+    """With an F/T link, each lockstep step sends TOOL_WRENCH (about the tip, body FRD axes) of the realistic
+    sensor (component FT_MEASURED, tared on the ground) and of the ideal one (FT_TRUTH), and the true pose:
+    a hand pushing the resting vehicle's tip with (−3, 1, 2) N world reads (−3, −1, −2) N FRD in both."""
+    from links.mavlink import frames
+    from sims.bridges.px4 import FT_MEASURED, FT_TRUTH
+
+    port, ft_port = free_port(socket.SOCK_STREAM), free_port()
+    ft = MavlinkEndpoint(f"udpin:127.0.0.1:{ft_port}", system_id=254, component_id=191)
+    bridge = Px4Bridge(port, scene="wall", noise_seed=None, ft_link=f"udpout:127.0.0.1:{ft_port}")
+    peer = MavlinkEndpoint(f"tcp:127.0.0.1:{port}", system_id=1, component_id=1)
+    push_world = np.array((-3.0, 1.0, 2.0))
+    with serving(bridge, peer, ft):
+        for _ in range(60):  # past the tare (0.2 s at rest)
+            peer.mav.hil_actuator_controls_send(0, np.zeros(16), 0, LOCKSTEP)
+        bridge.wait_for_lockstep_steps(60, timeout=5.0)
+        _drain(ft)  # the free run's messages (a full socket buffer would drop the ones that count)
+        bridge.sim.hand = lambda t: push_world
+        pushed = bridge.sim.time + 0.1  # the pipeline's 30 Hz filter has settled by then
+        for _ in range(50):
+            peer.mav.hil_actuator_controls_send(0, np.zeros(16), 0, LOCKSTEP)
+        bridge.wait_for_lockstep_steps(110, timeout=5.0)
+        readings: dict[tuple[str, int], list] = {}
+        while (m := ft.receive(0.2)) is not None:
+            if m.time_usec * 1e-6 > pushed:
+                readings.setdefault((m.get_type(), m.get_srcComponent()), []).append(m)
+        T_world_body = bridge.sim.T_world_body
+    truth, measured, pose = readings[("TOOL_WRENCH", FT_TRUTH)], readings[("TOOL_WRENCH", FT_MEASURED)], readings[("ODOMETRY", FT_TRUTH)]
+    assert len(truth) > 20 and len(measured) > 20
+    expected_frd = frames.body_to_frd(T_world_body.rotation.T @ push_world)
+    np.testing.assert_allclose(expected_frd, (-3.0, -1.0, -2.0), atol=0.05)  # level, yaw 0: FLU → FRD flips y and z
+    np.testing.assert_allclose(np.mean([m.force for m in truth], axis=0), expected_frd, atol=0.02)
+    np.testing.assert_allclose(np.mean([m.torque for m in truth], axis=0), np.zeros(3), atol=0.01)  # pushed at the tip: no moment about it
+    np.testing.assert_allclose(np.mean([m.force for m in measured], axis=0), expected_frd, atol=0.15)  # noise σ 1/16 N, filtered; tared
+    assert np.max(np.std([m.force for m in truth], axis=0)) < 0.005 < np.min(np.std([m.force for m in measured], axis=0))  # which is which
+    np.testing.assert_allclose((pose[-1].x, pose[-1].y, pose[-1].z), frames.world_to_ned(T_world_body.translation), atol=1e-3)
+
+
 # ------------------------------------------------------------------------------------ closed loops
 
 

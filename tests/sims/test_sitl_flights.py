@@ -17,7 +17,7 @@ import pytest
 
 from sims.tooling.processes import interact_command, last_json_line
 
-FLIGHT_BOUND = 300.0  # [s] of wall time per flight (a PX4 hover takes ~50 s, an ArduPilot one ~100 s)
+FLIGHT_BOUND = 300.0  # [s] of wall time per flight (a PX4 hover takes ~50 s, the PX4 wall task ~90 s, an ArduPilot hover ~100 s)
 
 
 def _fly(autopilot: str, *arguments: str) -> dict:
@@ -40,6 +40,18 @@ def _needs(variable: str):
 def test_px4_hover_holds_position_and_yaw() -> None:
     """Real PX4 on the shipped airframe: take off, hold 2 m for 30 s within 2 cm rms and 1° of yaw, no rotor saturated, no warning, land."""
     _fly("px4")
+
+
+@pytest.mark.sitl
+@pytest.mark.slow
+@pytest.mark.process
+@_needs("PX4_SITL_BUILD")
+def test_px4_wall_task_holds_the_force() -> None:
+    """Real PX4, the hybrid law offboard (attitude + thrust_body in contact), the bridge's realistic F/T:
+    touch with 5 N, hold 10 s, slide 0.3 m, retreat, land: steady error ≤ 0.5 N, rms ≤ 0.8 N, no contact
+    lost, impact ≤ 2× the set force."""
+    report = _fly("px4", "--scene", "wall")
+    assert report["scenario"] == "hex-px4-wall"
 
 
 @pytest.mark.sitl

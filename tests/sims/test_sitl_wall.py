@@ -1,0 +1,74 @@
+"""The wall task on real PX4 (hex-px4-wall) without PX4: how the hybrid law's force becomes
+SET_ATTITUDE_TARGET's ``thrust_body`` (PX4 v1.16's normalisation, against closed forms for the
+symmetric tilted hexarotor), and the command's refusals. The bridge's F/T link is in
+test_sitl_bridges.py; the flight itself in the ``sitl`` lane (test_sitl_flights.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from links.mavlink import px4
+from platforms.hexarotor import HexarotorModel
+from sims.cli import main
+
+
+@pytest.fixture(scope="module")
+def model() -> HexarotorModel:
+    return HexarotorModel.load()
+
+
+def _tilt_and_thrust(model: HexarotorModel) -> tuple[float, float]:
+    """The rotors' tilt α (from the vertical) and their common f_max, read from the allocation's force rows."""
+    axes = model.allocation[:3]
+    return float(np.arccos(axes[2, 0])), float(model.thrust_max[0])
+
+
+def test_thrust_body_scale_of_the_symmetric_hexarotor_is_the_closed_form(model) -> None:
+    """About the body origin (the geometry's centre): z: all six rotors, 6 f cos α; x: the four side rotors
+    share it, 4 f sin α sin 60°; y: the rotor pattern (−2, 1, 1, −2, 1, 1)·c with c = 1/(6 f sin α), whose
+    mean |u| over six gives 4.5 f sin α. PX4 averages the non-zero entries only (the x column's are four)."""
+    alpha, f = _tilt_and_thrust(model)
+    assert math.degrees(alpha) == pytest.approx(30.0, abs=1e-6)
+    expected = np.array((4.0 * f * math.sin(alpha) * math.sin(math.radians(60.0)), 4.5 * f * math.sin(alpha), 6.0 * f * math.cos(alpha)))
+    np.testing.assert_allclose(px4.thrust_body_scale(model.allocation, model.thrust_max), expected, rtol=1e-6)  # the MJCF gives the geometry to ~1e-9
+
+
+def test_thrust_body_scale_about_the_centre_of_mass_keeps_z_and_x_and_gives_hover_at_the_airframe_s_hover_thrust(model) -> None:
+    """The probe moves the centre of mass 10.8 mm forward: z and x keep their closed forms (their rotor
+    patterns need no moment correction along x), y changes; mg / scale_z is the shipped MPC_THR_HOVER."""
+    com = model.body.com_body
+    allocation_com = model.allocation - np.vstack((np.zeros((3, 6)), np.cross(com, model.allocation[:3].T).T))
+    scale = px4.thrust_body_scale(allocation_com, model.thrust_max)
+    alpha, f = _tilt_and_thrust(model)
+    assert scale[2] == pytest.approx(6.0 * f * math.cos(alpha), rel=1e-9)
+    assert scale[0] == pytest.approx(4.0 * f * math.sin(alpha) * math.sin(math.radians(60.0)), rel=1e-9)
+    hover = 9.81 * model.mass / scale[2]
+    airframe = dict(line.split()[2:4] for line in open("sitl/px4/22100_mujoco_tilted_hexarotor") if line.startswith("param set-default"))
+    assert hover == pytest.approx(float(airframe["MPC_THR_HOVER"]), abs=5e-4)
+
+
+def test_thrust_body_for_force_divides_by_the_scale_and_clips() -> None:
+    """5 N forward with a 34.64 N scale is 0.1443; a force beyond the scale clips to ±1 per axis."""
+    scale = np.array((34.64, 45.0, 103.9))
+    np.testing.assert_allclose(px4.thrust_body_for_force(np.array((5.0, 0.0, 34.4)), scale), (5.0 / 34.64, 0.0, 34.4 / 103.9))
+    np.testing.assert_array_equal(px4.thrust_body_for_force(np.array((-1e3, 1e3, 0.0)), scale), (-1.0, 1.0, 0.0))
+
+
+@pytest.mark.parametrize(
+    "force, scale",
+    [((math.nan, 0.0, 30.0), (34.6, 45.0, 103.9)), ((0.0, math.inf, 30.0), (34.6, 45.0, 103.9)), ((0.0, 0.0, 30.0), (34.6, 0.0, 103.9)), ((0.0, 0.0, 30.0), (34.6, -45.0, 103.9)), ((1.0, 2.0), (34.6, 45.0, 103.9))],
+)
+def test_thrust_body_for_force_refuses_bad_values(force, scale) -> None:
+    """A force that is not 3 finite values, or a scale that is not 3 finite positive ones, raises."""
+    with pytest.raises(ValueError):
+        px4.thrust_body_for_force(np.array(force), np.array(scale))
+
+
+def test_the_wall_task_is_refused_where_it_cannot_fly() -> None:
+    """sitl-flight ardupilot --scene wall is a usage error naming why (ArduPilot's 6DoF frame takes no attitude target)."""
+    result = CliRunner().invoke(main, ["sitl-flight", "ardupilot", "--scene", "wall"])
+    assert result.exit_code == 2 and "attitude target" in result.output
