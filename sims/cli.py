@@ -170,11 +170,14 @@ def ardupilot_bridge_command(port: int, scene: str, max_wall_time: float | None)
 @click.option(
     "--task", type=click.Choice(["hover", "wall"]), default=None, help="hover: arm, take off to 2 m, hold 30 s, land. wall (PX4, --scene wall): touch with 5 N, hold 10 s, slide 0.3 m, retreat, land. Default: the scene's."
 )
+@click.option("--trace", type=click.Path(dir_okay=False), default=None, help="The wall task: save the controller's force record here (numpy .npz).")
 @click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object instead of the table.")
-def sitl_flight_command(autopilot: str, scene: str, task: str | None, as_json: bool) -> None:
+def sitl_flight_command(autopilot: str, scene: str, task: str | None, trace: str | None, as_json: bool) -> None:
     """Fly real PX4 / ArduPilot SITL (PX4_SITL_BUILD / ARDUPILOT_SITL_BIN) on its bridge and report (see sims.rigs.sitl_flight, sims.rigs.px4_wall)."""
     from sims.rigs import sitl_flight
     from sims.tooling.report import ScenarioReport
+
+    from pathlib import Path
 
     task = task or ("wall" if scene == "wall" else "hover")
     if task == "wall" and (autopilot, scene) != ("px4", "wall"):
@@ -187,7 +190,7 @@ def sitl_flight_command(autopilot: str, scene: str, task: str | None, as_json: b
     if task == "wall":
         from sims.rigs.px4_wall import fly_px4_wall
 
-        fly_px4_wall(report)
+        fly_px4_wall(report, trace=Path(trace) if trace else None)
     else:
         sitl_flight.fly_hover(autopilot, scene, report)
     click.echo(json.dumps(report.to_json()) if as_json else report.render())

@@ -25,6 +25,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -61,7 +62,7 @@ PX4_WALL_PERIOD = 0.01  # [s] the offboard controller's period: one setpoint and
 PX4_APPROACH_GAP = 0.10  # [m] the approach aims this short of the wall: PX4 overshoots a moving position setpoint by a few cm, its estimate is off by ~1 cm
 TRANSIT = 4.0  # [s] from the take-off point to the task's start pose (min-jerk)
 SETTLE = 2.0  # [s] at the start pose before the task
-FT_WAIT = 2.0  # [s] of wall time without an F/T message: the bridge is gone
+FT_WAIT = 10.0  # [s] of wall time without an F/T message: the bridge is gone (a loaded machine stalls the lockstep for seconds)
 
 
 @dataclass(frozen=True)
@@ -75,10 +76,12 @@ class Px4WallFlight:
     sensor_chain_rms_error_N: float
     """rms of the measured normal force − the ideal one while touching (> 0.5 N)."""
     thrust_scale_ratio: float
-    """Median, over the steady hold, of the normal force commanded through ``thrust_body`` / the measured one:
+    """Median, over the contact ticks within 0.5 N of the set force, of the normal force commanded through ``thrust_body`` / the measured one:
     1 when PX4 makes of ``thrust_body`` the force :func:`~links.mavlink.px4.thrust_body_scale` says."""
     saturated_outputs: int
-    """SERVO_OUTPUT_RAW samples in the contact phase with a rotor at 0 or 1."""
+    """SERVO_OUTPUT_RAW samples during the task with a rotor at 0 or 1."""
+    refused_commands: int
+    """Contact ticks whose force was not finite (held on a position setpoint instead)."""
     autopilot_warnings: int
     controller_period_p95_ms: float
     """95th percentile of the controller's period in vehicle time [ms] (nominal 10 ms: it lags when above)."""
@@ -97,6 +100,7 @@ PX4_WALL_TARGETS = (
     reported("sensor_chain_rms_error_N", "N"),
     reported("thrust_scale_ratio", "1"),
     reported("saturated_outputs", ""),
+    equal("refused_commands", 0.0),
     reported("autopilot_warnings", ""),
     reported("controller_period_p95_ms", "ms"),
     reported("flight_wall_time_s", "s"),
@@ -125,6 +129,10 @@ class Px4WallVehicle(MavlinkWallVehicle):
         """The ideal probe wrench about the tip, body FLU axes."""
         self._attitude: np.ndarray | None = None
         self._commanded_normal = math.nan
+        self.invalid_truth_messages = 0
+        """Ground-truth messages dropped for a value that is not finite (the measured ones: ``client.invalid_messages``)."""
+        self.refused_commands = 0
+        """Contact ticks whose force could not be sent (not finite): a hold setpoint went instead."""
         self.log_times: list[float] = []
         self.log_measured_normal: list[float] = []
         self.log_truth_normal: list[float] = []
@@ -147,10 +155,21 @@ class Px4WallVehicle(MavlinkWallVehicle):
                 self.client.absorb(m)
                 self.ft_time = max(self.ft_time, m.time_usec * 1e-6)
             elif kind == "TOOL_WRENCH" and component == FT_TRUTH:
-                self.truth_wrench_tip = np.concatenate((frames.frd_to_body(np.asarray(m.force)), frames.frd_to_body(np.asarray(m.torque))))
+                wrench = np.concatenate((frames.frd_to_body(np.asarray(m.force)), frames.frd_to_body(np.asarray(m.torque))))
+                if np.all(np.isfinite(wrench)):
+                    self.truth_wrench_tip = wrench
+                else:
+                    self.invalid_truth_messages += 1
             elif kind == "ODOMETRY" and component == FT_TRUTH:
-                R = frames.rotation_from_ned_frd(frames.rotation_from_wxyz(np.asarray(m.q)))
-                self.truth_T_world_body = pin.SE3(R, frames.ned_to_world(np.array((m.x, m.y, m.z))))
+                position = np.array((m.x, m.y, m.z))
+                try:
+                    R = frames.rotation_from_ned_frd(frames.rotation_from_wxyz(np.asarray(m.q)))
+                except ValueError:
+                    R = None
+                if R is not None and np.all(np.isfinite(position)):
+                    self.truth_T_world_body = pin.SE3(R, frames.ned_to_world(position))
+                else:
+                    self.invalid_truth_messages += 1
             m = self.ft_link.receive(0.0)
 
     def advance(self) -> None:
@@ -196,7 +215,12 @@ class Px4WallVehicle(MavlinkWallVehicle):
         force_body = self.body.wrench_at_body(command.wrench)[:3]
         if self._attitude is None:
             self._attitude = self.state.T_world_body.rotation.copy()
-        thrust = px4.thrust_body_for_force(force_body, self.thrust_scale)
+        try:
+            thrust = px4.thrust_body_for_force(force_body, self.thrust_scale)
+        except ValueError:  # the safe action: hold where it is on PX4's position loop
+            self.refused_commands += 1
+            self.hold()
+            return
         self.client.send_attitude_thrust(self._attitude, thrust)
         self._commanded_normal = float(self._attitude.dot(thrust * self.thrust_scale)[0])  # the push toward the wall (world +x)
         self.advance()
@@ -235,8 +259,12 @@ def take_off_to_start(client: OffboardClient, craft: Px4WallVehicle, log: Flight
             craft.fly(FlightSetpoint(first + blend * (WALL_START_BODY.translation - first), WALL_START_BODY.rotation))
 
 
-def fly_px4_wall(report: ScenarioReport, *, hold: float = 10.0) -> None:
-    """Real PX4 on the bridge's wall scene: take off, touch the wall with 5 N, hold ``hold`` s, slide 0.3 m, retreat, land, disarm."""
+def fly_px4_wall(report: ScenarioReport, *, hold: float = 10.0, trace: Path | None = None) -> None:
+    """Real PX4 on the bridge's wall scene: take off, touch the wall with 5 N, hold ``hold`` s, slide 0.3 m, retreat, land, disarm.
+
+    With a ``trace`` path, the controller's record from the task's start goes there (``numpy.savez``: vehicle time
+    [s], the measured and the true normal force [N], the normal force asked through ``thrust_body`` [N], NaN in free flight).
+    """
     from links.mavlink import px4
     from links.mavlink.endpoint import MavlinkEndpoint, mavlink
     from links.mavlink.offboard import CommandError
@@ -277,6 +305,8 @@ def fly_px4_wall(report: ScenarioReport, *, hold: float = 10.0) -> None:
         ft_link.close()
     report.judge(_flight_figures(craft, log, figures, task_start, task_wall, started), PX4_WALL_TARGETS)
     report.notes += [f"STATUSTEXT {severity}: {text}" for severity, text in log.texts if severity <= WARNING]
+    if trace is not None:
+        np.savez(trace, time=craft.log_times[task_start:], measured_normal=craft.log_measured_normal[task_start:], true_normal=craft.log_truth_normal[task_start:], commanded_normal=craft.log_commanded_normal[task_start:])
 
 
 def _flight_figures(craft: Px4WallVehicle, log: FlightLog, figures: WallFigures, first: int, task_wall: tuple[float, float], started: float) -> Px4WallFlight:
@@ -294,6 +324,7 @@ def _flight_figures(craft: Px4WallVehicle, log: FlightLog, figures: WallFigures,
         sensor_chain_rms_error_N=float(np.sqrt(np.mean((measured[touching] - truth[touching]) ** 2))) if np.any(touching) else math.nan,
         thrust_scale_ratio=float(np.median(commanded[steady] / measured[steady])) if np.any(steady) else math.nan,
         saturated_outputs=int(np.sum(np.any((pwm <= low + 0.5) | (pwm >= high - 0.5), axis=1))) if len(pwm) else 0,
+        refused_commands=craft.refused_commands,
         autopilot_warnings=sum(severity <= WARNING for severity, _ in log.texts[log.texts_before_arm :]),
         controller_period_p95_ms=float(np.percentile(np.diff(times), 95) * 1e3) if len(times) > 1 else math.nan,
         flight_wall_time_s=time.monotonic() - started,

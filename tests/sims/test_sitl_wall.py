@@ -72,3 +72,60 @@ def test_the_wall_task_is_refused_where_it_cannot_fly() -> None:
     """sitl-flight ardupilot --scene wall is a usage error naming why (ArduPilot's 6DoF frame takes no attitude target)."""
     result = CliRunner().invoke(main, ["sitl-flight", "ardupilot", "--scene", "wall"])
     assert result.exit_code == 2 and "attitude target" in result.output
+
+
+def test_px4_wall_vehicle_sends_the_law_force_as_thrust_body_and_holds_on_a_bad_one(model) -> None:
+    """In contact, the law's body force (5, 0, 34.4) N FLU goes out as SET_ATTITUDE_TARGET with thrust_body
+    (5 / 34.64, 0, −34.4 / 103.9) FRD and the attitude held; a NaN force sends a hold position setpoint
+    instead and is counted; the F/T clock is the vehicle's time and a NaN ground truth is dropped."""
+    from interaction.types import WrenchCommand
+    from links.mavlink.endpoint import MavlinkEndpoint, mavlink
+    from links.mavlink.offboard import OffboardClient
+    from sims.bridges.px4 import FT_MEASURED, FT_TRUTH
+    from sims.rigs.px4_wall import Px4WallVehicle
+    from sims.tooling.ports import free_port
+
+    ft_port, vehicle_port = free_port(), free_port()
+    ft_link = MavlinkEndpoint(f"udpin:127.0.0.1:{ft_port}", system_id=254, component_id=191)
+    measured = MavlinkEndpoint(f"udpout:127.0.0.1:{ft_port}", system_id=1, component_id=FT_MEASURED)
+    truth = MavlinkEndpoint(f"udpout:127.0.0.1:{ft_port}", system_id=1, component_id=FT_TRUTH)
+    vehicle = MavlinkEndpoint(f"udpin:127.0.0.1:{vehicle_port}", system_id=1, component_id=1)
+    client = OffboardClient(f"udpout:127.0.0.1:{vehicle_port}")
+    scale = px4.thrust_body_scale(model.allocation, model.thrust_max)
+    craft = Px4WallVehicle(client, ft_link, period=0.01, thrust_scale=scale)
+    try:
+        def ticks(first: int, count: int) -> None:
+            for k in range(first, first + count):
+                measured.mav.tool_wrench_send(k * 4000, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+        truth.mav.tool_wrench_send(0, (math.nan, 0.0, 0.0), (0.0, 0.0, 0.0))
+        ticks(0, 3)
+        craft.advance()
+        assert craft.time == pytest.approx(0.008) and craft.invalid_truth_messages == 1
+        force_body = np.array((5.0, 0.0, 34.4))
+        R_body_tool = model.body.T_body_tool.rotation
+        good = WrenchCommand(np.concatenate((R_body_tool.T @ force_body, np.zeros(3))))
+        ticks(3, 3)
+        craft.interact(lambda tool, dynamics: good)
+        sent = _next(vehicle, "SET_ATTITUDE_TARGET")
+        np.testing.assert_allclose(sent.thrust_body, (5.0 / scale[0], 0.0, -34.4 / scale[2]), atol=1e-6)
+        np.testing.assert_allclose(sent.q, (math.sqrt(0.5), 0.0, 0.0, math.sqrt(0.5)), atol=1e-6)  # the attitude at contact: level, facing world x (east): NED yaw 90°
+        assert craft.time == pytest.approx(0.020)
+        ticks(6, 3)
+        craft.interact(lambda tool, dynamics: WrenchCommand(np.full(6, math.nan)))
+        assert _next(vehicle, "SET_POSITION_TARGET_LOCAL_NED") is not None and craft.refused_commands == 1
+    finally:
+        for link in (ft_link, measured, truth, vehicle):
+            link.close()
+        client.close()
+
+
+def _next(endpoint, kind: str, timeout: float = 1.0):
+    """The next ``kind`` message on ``endpoint`` (others skipped)."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        m = endpoint.receive(0.05)
+        if m is not None and m.get_type() == kind:
+            return m
+    raise AssertionError(f"no {kind} within {timeout} s")
