@@ -174,10 +174,10 @@ def ardupilot_bridge_command(port: int, scene: str, max_wall_time: float | None)
 @click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object instead of the table.")
 def sitl_flight_command(autopilot: str, scene: str, task: str | None, trace: str | None, as_json: bool) -> None:
     """Fly real PX4 / ArduPilot SITL (PX4_SITL_BUILD / ARDUPILOT_SITL_BIN) on its bridge and report (see sims.rigs.sitl_flight, sims.rigs.px4_wall)."""
+    from pathlib import Path
+
     from sims.rigs import sitl_flight
     from sims.tooling.report import ScenarioReport
-
-    from pathlib import Path
 
     task = task or ("wall" if scene == "wall" else "hover")
     if task == "wall" and (autopilot, scene) != ("px4", "wall"):
