@@ -95,11 +95,14 @@ WALL_MOTION_FREQUENCY = np.array((6.0, 6.0, 6.0, 15.0, 15.0, 15.0))
 WALL_FORCE_GAINS = ForceGains(proportional=np.full(6, 1.0), integral=np.full(6, 10.0), damping=np.full(6, 150.0), contact_threshold=0.5)
 """Seed 002's PI force loop along the probe on the wall (hex-wall-contact, hex-mavlink-wall)."""
 
-PX4_WALL_FORCE_GAINS = ForceGains(proportional=np.full(6, 0.5), integral=np.full(6, 10.0), damping=np.full(6, 40.0), contact_threshold=0.5)
+PX4_WALL_FORCE_GAINS = ForceGains(proportional=np.zeros(6), integral=np.full(6, 10.0), damping=np.full(6, 40.0), contact_threshold=0.5)
 """The same loop realised through real PX4 (hex-px4-wall): about 50 ms from command to thrust (10 ms
 period, PX4's attitude loop, 30 ms rotor lag) and PX4's estimated velocity. With 150 N·s/m the damping's
 own loop (b/m = 43 1/s) is past its phase margin at that delay and limit-cycled at 5 Hz (±3 N) before
-contact; 40 N·s/m gives b/m = 11 1/s (0.6 rad of lag at the crossover)."""
+contact; 40 N·s/m gives b/m = 11 1/s (0.6 rad of lag at the crossover). No proportional term: at the
+touch K_fp (f_d − f) pulls the probe off the wall while PX4's delay lets the impact peak pass (with
+K_fp 0.5: −1.8 N after a 4 N peak, and the probe bounced off for 0.15 s in 2 of 4 flights); the
+feed-forward and the integral (10 1/s: a 0.1 s time constant against the wall) carry the force."""
 PX4_WALL_SEARCH_FORCE = 0.5
-"""[N] the demand until contact with those gains: (1 + K_fp) · 0.5 / 40 = 1.9 cm/s toward the wall
-(with hex-wall-contact's 1.5 N: 5.6 cm/s, a 10 N impact and a bounce on real PX4)."""
+"""[N] the demand until contact with those gains: 0.5 / 40 = 1.25 cm/s toward the wall (with
+hex-wall-contact's 1.5 N and K_fp 0.5: 5.6 cm/s, a 10 N impact and a bounce on real PX4)."""

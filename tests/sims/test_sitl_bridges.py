@@ -333,7 +333,8 @@ def test_px4_bridge_starts_over_when_px4_goes_away(model) -> None:
 def test_px4_bridge_ft_link_carries_the_probe_wrench_in_body_frd(model) -> None:
     """With an F/T link, each lockstep step sends TOOL_WRENCH (about the tip, body FRD axes) of the realistic
     sensor (component FT_MEASURED, tared on the ground) and of the ideal one (FT_TRUTH), and the true pose:
-    a hand pushing the resting vehicle's tip with (−3, 1, 2) N world reads (−3, −1, −2) N FRD in both."""
+    a hand pushing the resting vehicle's tip with (−3, 1, 2) N world reads (−3, −1, −2) N FRD in both. The
+    wall scene has its face at x = 2 m."""
     from links.mavlink import frames
     from sims.bridges.px4 import FT_MEASURED, FT_TRUTH
 
@@ -357,6 +358,8 @@ def test_px4_bridge_ft_link_carries_the_probe_wrench_in_body_frd(model) -> None:
             if m.time_usec * 1e-6 > pushed:
                 readings.setdefault((m.get_type(), m.get_srcComponent()), []).append(m)
         T_world_body = bridge.sim.T_world_body
+    wall = bridge.sim.model
+    assert wall.body("plate").pos[0] - wall.geom("plate_geom").size[0] == pytest.approx(2.0) and wall.body("plate").pos[2] == pytest.approx(1.5)  # the wall's face: x = 2 m
     truth, measured, pose = readings[("TOOL_WRENCH", FT_TRUTH)], readings[("TOOL_WRENCH", FT_MEASURED)], readings[("ODOMETRY", FT_TRUTH)]
     assert len(truth) > 20 and len(measured) > 20
     expected_frd = frames.body_to_frd(T_world_body.rotation.T @ push_world)

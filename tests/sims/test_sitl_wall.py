@@ -77,7 +77,8 @@ def test_the_wall_task_is_refused_where_it_cannot_fly() -> None:
 def test_px4_wall_vehicle_sends_the_law_force_as_thrust_body_and_holds_on_a_bad_one(model) -> None:
     """In contact, the law's body force (5, 0, 34.4) N FLU goes out as SET_ATTITUDE_TARGET with thrust_body
     (5 / 34.64, 0, −34.4 / 103.9) FRD and the attitude held; a NaN force sends a hold position setpoint
-    instead and is counted; the F/T clock is the vehicle's time and a NaN ground truth is dropped."""
+    instead (at the pose held, in PX4's local frame) and is counted; the F/T clock is the vehicle's time and a
+    NaN ground truth is dropped."""
     from interaction.types import WrenchCommand
     from links.mavlink.endpoint import MavlinkEndpoint, mavlink
     from links.mavlink.offboard import OffboardClient
@@ -111,8 +112,11 @@ def test_px4_wall_vehicle_sends_the_law_force_as_thrust_body_and_holds_on_a_bad_
         np.testing.assert_allclose(sent.q, (math.sqrt(0.5), 0.0, 0.0, math.sqrt(0.5)), atol=1e-6)  # the attitude at contact: level, facing world x (east): NED yaw 90°
         assert craft.time == pytest.approx(0.020)
         ticks(6, 3)
+        client.origin_world = np.array((1.0, 2.0, 3.0))  # PX4's local origin in the world: taken off every position setpoint
         craft.interact(lambda tool, dynamics: WrenchCommand(np.full(6, math.nan)))
-        assert _next(vehicle, "SET_POSITION_TARGET_LOCAL_NED") is not None and craft.refused_commands == 1
+        hold = _next(vehicle, "SET_POSITION_TARGET_LOCAL_NED")
+        assert craft.refused_commands == 1
+        np.testing.assert_allclose((hold.x, hold.y, hold.z), (-2.0, -1.0, 3.0))  # world (0, 0, 0) is local ENU (−1, −2, −3): NED (−2, −1, 3)
     finally:
         for link in (ft_link, measured, truth, vehicle):
             link.close()
