@@ -13,9 +13,9 @@ client and retries until the bridge listens). Protocol, as PX4 v1.16 speaks it:
   step per actuator message, the sensors of the new instant sent straight back.
 * With an ``ft_link`` (``--ft-link PORT``: ``udpout:127.0.0.1:PORT``), the probe's F/T on a second MAVLink link,
   every physics step, for the offboard controller (PX4 has no F/T input): TOOL_WRENCH from component
-  :data:`FT_MEASURED`, the realistic sensor (:data:`~sims.plants.ft_sensor_model.MINI45` with the rotors'
+  :data:`~sims.rigs.ft_link.FT_MEASURED`, the realistic sensor (:data:`~sims.plants.ft_sensor_model.MINI45` with the rotors'
   vibration, through :func:`~sims.rigs.probe_ft.probe_pipeline`, tared on the ground), and from
-  component :data:`FT_TRUTH` the ideal wrench and the true pose (ODOMETRY, world NED, velocity body
+  component :data:`~sims.rigs.ft_link.FT_TRUTH` the ideal wrench and the true pose (ODOMETRY, world NED, velocity body
   FRD): ground truth, for figures only. Both wrenches are about the probe tip in body FRD axes, as the
   stand-in vehicle sends TOOL_WRENCH.
 
@@ -41,6 +41,7 @@ from platforms.hexarotor import HexarotorModel
 from sims.plants.ft_sensor_model import HEXAROTOR_VIBRATION, MINI45, RealisticFtSensor
 from sims.plants.hexarotor import HexSim, VehicleState, vehicle_on_ground
 from sims.plants.hexarotor_sensors import HexSensors
+from sims.rigs.ft_link import FT_MEASURED, FT_TRUTH
 from sims.rigs.probe_ft import RealisticProbeSim
 from sims.rigs.tunings import HEX_PERIOD
 
@@ -51,8 +52,6 @@ FIELDS_UPDATED = 0x1BFF  # what PX4 expects: accel, gyro, mag, abs pressure, pre
 ARMED = 128  # HIL_ACTUATOR_CONTROLS.mode: MAV_MODE_FLAG_SAFETY_ARMED
 LOCKSTEP = 1  # HIL_ACTUATOR_CONTROLS.flags bit 0
 PX4_GONE_AFTER = 2.0  # [s] of wall time without an actuator message in lockstep: PX4 stopped; wait for the next
-FT_MEASURED = mavlink.MAV_COMP_ID_USER1  # the F/T link's component for the realistic sensor's reading
-FT_TRUTH = mavlink.MAV_COMP_ID_USER2  # … and for the ground truth (ideal wrench, true pose)
 FT_SENSOR_SEED = 41  # the realistic sensor's draw (bias, drift, noise) when the bridge runs noiseless
 
 

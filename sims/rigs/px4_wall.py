@@ -12,11 +12,11 @@ physics bridge's wall scene, at :data:`PX4_WALL_PERIOD`:
   PX4's allocator normalises it (:func:`links.mavlink.px4.thrust_body_scale`); the law's torque is
   left to PX4's attitude loop;
 * the state: pose and twist from PX4's own estimate (ODOMETRY), the probe's F/T from the bridge's second
-  link (TOOL_WRENCH of the realistic sensor, component :data:`~sims.bridges.px4.FT_MEASURED`); its clock
+  link (TOOL_WRENCH of the realistic sensor, component :data:`~sims.rigs.ft_link.FT_MEASURED`); its clock
   (the bridge's sim time, PX4's lockstep clock) is the task's.
 
 The figures come from what the controller measures (the realistic F/T reading); the bridge's ground
-truth (ideal wrench, true pose, component :data:`~sims.bridges.px4.FT_TRUTH`) gives the local origin and
+truth (ideal wrench, true pose, component :data:`~sims.rigs.ft_link.FT_TRUTH`) gives the local origin and
 the sensor chain's error, reported beside them.
 """
 
@@ -34,6 +34,7 @@ import pinocchio as pin
 from interaction.trajectory import min_jerk
 from interaction.types import LawStep
 from platforms.hexarotor.flight_controller import FlightSetpoint
+from sims.rigs.ft_link import FT_MEASURED, FT_TRUTH
 from sims.rigs.hexarotor import HOVER
 from sims.rigs.offboard import MavlinkWallVehicle
 from sims.rigs.sitl_flight import (
@@ -146,7 +147,6 @@ class Px4WallVehicle(MavlinkWallVehicle):
     def read_ft(self, timeout: float) -> None:
         """Take what the F/T link has (waiting up to ``timeout`` for the first message)."""
         from links.mavlink import frames
-        from sims.bridges.px4 import FT_MEASURED, FT_TRUTH
 
         m = self.ft_link.receive(timeout)
         while m is not None:

@@ -336,7 +336,8 @@ def test_px4_bridge_ft_link_carries_the_probe_wrench_in_body_frd(model) -> None:
     a hand pushing the resting vehicle's tip with (−3, 1, 2) N world reads (−3, −1, −2) N FRD in both. The
     wall scene has its face at x = 2 m."""
     from links.mavlink import frames
-    from sims.bridges.px4 import FT_MEASURED, FT_TRUTH
+    from links.mavlink.endpoint import mavlink
+    from sims.rigs.ft_link import FT_MEASURED, FT_TRUTH
 
     port, ft_port = free_port(socket.SOCK_STREAM), free_port()
     ft = MavlinkEndpoint(f"udpin:127.0.0.1:{ft_port}", system_id=254, component_id=191)
@@ -362,6 +363,7 @@ def test_px4_bridge_ft_link_carries_the_probe_wrench_in_body_frd(model) -> None:
     assert wall.body("plate").pos[0] - wall.geom("plate_geom").size[0] == pytest.approx(2.0) and wall.body("plate").pos[2] == pytest.approx(1.5)  # the wall's face: x = 2 m
     truth, measured, pose = readings[("TOOL_WRENCH", FT_TRUTH)], readings[("TOOL_WRENCH", FT_MEASURED)], readings[("ODOMETRY", FT_TRUTH)]
     assert len(truth) > 20 and len(measured) > 20
+    assert (FT_MEASURED, FT_TRUTH) == (mavlink.MAV_COMP_ID_USER1, mavlink.MAV_COMP_ID_USER2)
     expected_frd = frames.body_to_frd(T_world_body.rotation.T @ push_world)
     np.testing.assert_allclose(expected_frd, (-3.0, -1.0, -2.0), atol=0.05)  # level, yaw 0: FLU → FRD flips y and z
     np.testing.assert_allclose(np.mean([m.force for m in truth], axis=0), expected_frd, atol=0.02)

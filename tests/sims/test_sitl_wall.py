@@ -6,6 +6,7 @@ test_sitl_bridges.py; the flight itself in the ``sitl`` lane (test_sitl_flights.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -47,7 +48,8 @@ def test_thrust_body_scale_about_the_centre_of_mass_keeps_z_and_x_and_gives_hove
     assert scale[2] == pytest.approx(6.0 * f * math.cos(alpha), rel=1e-9)
     assert scale[0] == pytest.approx(4.0 * f * math.sin(alpha) * math.sin(math.radians(60.0)), rel=1e-9)
     hover = 9.81 * model.mass / scale[2]
-    airframe = dict(line.split()[2:4] for line in open("sitl/px4/22100_mujoco_tilted_hexarotor") if line.startswith("param set-default"))
+    lines = (Path(__file__).resolve().parents[2] / "sitl" / "px4" / "22100_mujoco_tilted_hexarotor").read_text().splitlines()
+    airframe = dict(line.split()[2:4] for line in lines if line.startswith("param set-default"))
     assert hover == pytest.approx(float(airframe["MPC_THR_HOVER"]), abs=5e-4)
 
 
@@ -80,9 +82,9 @@ def test_px4_wall_vehicle_sends_the_law_force_as_thrust_body_and_holds_on_a_bad_
     instead (at the pose held, in PX4's local frame) and is counted; the F/T clock is the vehicle's time and a
     NaN ground truth is dropped."""
     from interaction.types import WrenchCommand
-    from links.mavlink.endpoint import MavlinkEndpoint, mavlink
+    from links.mavlink.endpoint import MavlinkEndpoint
     from links.mavlink.offboard import OffboardClient
-    from sims.bridges.px4 import FT_MEASURED, FT_TRUTH
+    from sims.rigs.ft_link import FT_MEASURED, FT_TRUTH
     from sims.rigs.px4_wall import Px4WallVehicle
     from sims.tooling.ports import free_port
 
