@@ -89,6 +89,12 @@ def demo(plots: str | None) -> None:
     sys.exit(1 if failed else 0)
 
 
+_FT_SENSOR = click.option(
+    "--ft-sensor", type=click.Choice(["realistic", "ideal"]), default="realistic", show_default=True,
+    help="The F/T wrench served: a Mini45-like sensor through the interaction.ft pipeline, tared at the start, or MuJoCo's ideal reading.",
+)  # fmt: skip
+
+
 @main.command("vehicle")
 @click.option("--mavlink", "address", type=MavlinkAddress(), default="udpin:127.0.0.1:14540", show_default=True, help="pymavlink connection string to serve on (loopback by default).")
 @click.option("--lockstep", is_flag=True, help="Step the simulation once per received setpoint (deterministic, faster than real time).")
@@ -99,7 +105,10 @@ def demo(plots: str | None) -> None:
 @click.option("--spin", is_flag=True, help="Poll the socket instead of sleeping (lowest latency, one core busy).")
 @click.option("--max-peers", type=click.IntRange(min=1), default=None, help="udpin: serve at most this many peers at once (1: the first only; default 4); others are dropped and counted.")
 @click.option("--peer-timeout", type=FiniteFloat(min=0.0, min_open=True), default=None, help="udpin: forget a peer silent this many seconds (default 10).")
-def vehicle_command(address: str, lockstep: bool, scene: str, signing_key: str | None, max_wall_time: float | None, max_sim_time: float | None, spin: bool, max_peers: int | None, peer_timeout: float | None) -> None:
+@_FT_SENSOR
+def vehicle_command(
+    address: str, lockstep: bool, scene: str, signing_key: str | None, max_wall_time: float | None, max_sim_time: float | None, spin: bool, max_peers: int | None, peer_timeout: float | None, ft_sensor: str
+) -> None:
     """Serve the MuJoCo hexarotor as a PX4-like vehicle over MAVLink (see sims.vehicle.stand_in)."""
     import math
 
@@ -112,8 +121,8 @@ def vehicle_command(address: str, lockstep: bool, scene: str, signing_key: str |
         raise click.UsageError("--signing-key must be hex digits") from None
     if key is not None and len(key) != 32:
         raise click.UsageError(f"--signing-key must be 32 bytes (64 hex digits), got {len(key)} bytes")
-    vehicle = StandInVehicle(address, lockstep=lockstep, scene=scene, signing_key=key, peers=PeerPolicy(max_peers or DEFAULT_PEERS.max_peers, peer_timeout or DEFAULT_PEERS.timeout))
-    click.echo(f"vehicle: MAV_TYPE_HEXAROTOR (PX4-like) on {address}, {'lockstep' if lockstep else 'real time'}, scene {scene}", err=True)
+    vehicle = StandInVehicle(address, lockstep=lockstep, scene=scene, signing_key=key, peers=PeerPolicy(max_peers or DEFAULT_PEERS.max_peers, peer_timeout or DEFAULT_PEERS.timeout), ft_sensor=ft_sensor)
+    click.echo(f"vehicle: MAV_TYPE_HEXAROTOR (PX4-like) on {address}, {'lockstep' if lockstep else 'real time'}, scene {scene}, {ft_sensor} F/T sensor", err=True)
     try:
         vehicle.run(max_sim_time=max_sim_time or math.inf, max_wall_time=max_wall_time or math.inf, spin=spin)
     except KeyboardInterrupt:
@@ -253,8 +262,9 @@ def _link(default_endpoint_role: str, config_file, mode, listen, connect, user, 
 @_OWNER_GRACE
 @click.option("--ros2-domain", type=click.IntRange(0, 232), default=None, help="Mirror joint states, the F/T wrench and the tool pose and twist as ROS 2 CDR on rmw_zenoh's keys for this domain.")
 @click.option("--trace", type=OutputFile(".npz"), default=None, help="Write time, tool position, hand force, torque and mode per tick to this .npz.")
+@_FT_SENSOR
 def arm_server_command(
-    rate, torque_deadline, servo_deadline, torque_rate_limit, servo_speed_limit, servo_accel_limit, hand, wait_for_controller, duration, max_wall_time, owner_grace, ros2_domain, trace, **link
+    rate, torque_deadline, servo_deadline, torque_rate_limit, servo_speed_limit, servo_accel_limit, hand, wait_for_controller, duration, max_wall_time, owner_grace, ros2_domain, trace, ft_sensor, **link
 ) -> None:
     """Serve the MuJoCo arm (torque and servo interfaces, limits, deadline watchdog, one owner) over Zenoh (see sims.servers.arm_plant)."""
     import numpy as np
@@ -262,10 +272,11 @@ def arm_server_command(
     from platforms.arm.model import HOME
     from sims.plants.arm import ArmSim, build_arm_model
     from sims.rigs.hands import hand_guide, hand_push
+    from sims.rigs.wrist_ft import RealisticWristSim
     from sims.servers.arm_plant import ArmDeadlines, ArmLimits, ArmPlant
 
     endpoint = _link("listen", **link)
-    sim = ArmSim(build_arm_model(None), HOME)
+    sim = (RealisticWristSim if ft_sensor == "realistic" else ArmSim)(build_arm_model(None), HOME)
     if hand == "guide":
         sim.hand = hand_guide()
     elif hand == "push":
@@ -316,11 +327,13 @@ def _serve_plant(plant, endpoint, rate, ros2_domain, duration, max_wall_time, wa
 @_OWNER_GRACE
 @click.option("--ros2-domain", type=click.IntRange(0, 232), default=None, help="Mirror the probe's wrench, pose and twist as ROS 2 CDR on rmw_zenoh's keys for this domain.")
 @click.option("--trace", type=OutputFile(".npz"), default=None, help="Write time, body pose, probe force and mode per tick to this .npz.")
+@_FT_SENSOR
 def hex_server_command(
-    wrench_deadline, setpoint_deadline, geofence_radius, geofence_height, max_horizontal_speed, max_vertical_speed, max_accel, wait_for_controller, duration, max_wall_time, owner_grace, ros2_domain, trace, **link
+    wrench_deadline, setpoint_deadline, geofence_radius, geofence_height, max_horizontal_speed, max_vertical_speed, max_accel, wait_for_controller, duration, max_wall_time, owner_grace, ros2_domain, trace, ft_sensor, **link
 ) -> None:
     """Serve the MuJoCo hexarotor in hover (body-wrench and setpoint commands, limits, deadline watchdog, one owner) over Zenoh at 500 Hz (see sims.servers.hex_plant)."""
     from sims.rigs.hexarotor import new_sim
+    from sims.rigs.probe_ft import probe_sim
     from sims.rigs.tunings import HEX_PERIOD
     from sims.servers.hex_plant import HexDeadlines, HexLimits, HexPlant
 
@@ -328,7 +341,7 @@ def hex_server_command(
     limits = _given(
         HexLimits(), geofence_radius=geofence_radius, geofence_height=geofence_height, horizontal_speed=max_horizontal_speed, vertical_speed=max_vertical_speed, accel=max_accel
     )
-    plant = HexPlant(new_sim(), HexDeadlines(wrench_deadline, setpoint_deadline), limits)
+    plant = HexPlant(probe_sim() if ft_sensor == "realistic" else new_sim(), HexDeadlines(wrench_deadline, setpoint_deadline), limits)
     _serve_plant(plant, endpoint, 1.0 / HEX_PERIOD, ros2_domain, duration, max_wall_time, wait_for_controller, trace, owner_grace)
 
 

@@ -179,12 +179,13 @@ class HexSim:
         return pin.SE3(self.data.site_xmat[self._tip_site].reshape(3, 3).copy(), self.data.site_xpos[self._tip_site].copy())
 
 
-def vehicle_on_ground(scene: str = "open", xy=(0.0, 0.0), *, timestep: float = 0.001) -> HexSim:
+def vehicle_on_ground(scene: str = "open", xy=(0.0, 0.0), *, timestep: float = 0.001, plant: Callable[[mujoco.MjModel, pin.SE3], HexSim] = HexSim) -> HexSim:
     """The vehicle at rest on its landing gear at world ``xy``, rotors off, sim time 0: where the
-    MAVLink stand-in and the SITL bridges start. ``scene`` is "open" or "wall" (:func:`wall`)."""
+    MAVLink stand-in and the SITL bridges start. ``scene`` is "open" or "wall" (:func:`wall`);
+    ``plant`` builds the sim from the model and the start pose (a HexSim or one of its kind)."""
     if scene not in ("open", "wall"):
         raise ValueError(f"scene must be 'open' or 'wall', got {scene!r}")
-    sim = HexSim(build_hexarotor_model(wall() if scene == "wall" else None, timestep=timestep), pin.SE3(np.eye(3), np.array((xy[0], xy[1], 0.3))))
+    sim = plant(build_hexarotor_model(wall() if scene == "wall" else None, timestep=timestep), pin.SE3(np.eye(3), np.array((xy[0], xy[1], 0.3))))
     for _ in range(int(round(1.0 / timestep))):  # one second to come to rest
         sim.step(np.zeros(6), timestep)
     sim.data.time = 0.0

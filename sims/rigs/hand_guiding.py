@@ -18,11 +18,12 @@ import pinocchio as pin
 from interaction import PoseReference
 from platforms.arm.controllers import ArmAdmittanceController
 from platforms.arm.model import HOME
-from sims.plants.arm import ArmSim, build_arm_model
+from sims.plants.arm import build_arm_model
 from sims.plants.scene_recording import SceneRecording
 from sims.rigs.arm import arm_model, log_arm_scene
 from sims.rigs.hands import hand_guide
 from sims.rigs.tunings import ARM_ADMITTANCE_GAINS, ARM_PERIOD
+from sims.rigs.wrist_ft import RealisticWristSim
 from sims.tooling.identification import admittance_response, relative_error
 from sims.tooling.plots import Panel, save_figure
 
@@ -48,7 +49,7 @@ def admittance_guidance(duration: float = 8.0, recorder=None, progress=None, *, 
     the admittance model's prediction of the tool (a point and its path) beside the tool's own path.
     With a ``plot`` path, the run's figure is drawn there (:func:`plot_guidance`).
     """
-    sim = ArmSim(build_arm_model(None), HOME)
+    sim = RealisticWristSim(build_arm_model(None), HOME)
     T_desired = sim.tool_tip_pose()
     sim.hand = hand_guide()
     controller = ArmAdmittanceController(arm_model(), ARM_ADMITTANCE_GAINS, PoseReference(T_desired), HOME, period=period)

@@ -34,9 +34,13 @@ def new_sim(surface=None, T_world_body: pin.SE3 | None = None) -> HexSim:
     """A vehicle in hover at ``T_world_body`` (level at HOVER by default), rotors at hover thrust."""
     T = T_world_body or pin.SE3(np.eye(3), HOVER.copy())
     sim = HexSim(build_hexarotor_model(surface), T)
-    hover = Allocator(vehicle()).allocate(vehicle().body.hover_wrench_body(T.rotation)).thrusts
-    sim.reset(T, hover)
+    sim.reset(T, hover_thrusts(T))
     return sim
+
+
+def hover_thrusts(T_world_body: pin.SE3) -> np.ndarray:
+    """The rotor thrusts that hold the vehicle at attitude ``T_world_body.rotation`` [N]."""
+    return Allocator(vehicle()).allocate(vehicle().body.hover_wrench_body(T_world_body.rotation)).thrusts
 
 
 def tool_state(state: VehicleState) -> ToolState:

@@ -3,11 +3,12 @@
 :class:`RealisticProbeSim` is a :class:`~sims.plants.hexarotor.HexSim` whose :meth:`state` carries,
 instead of the ideal known-probe driver's wrench, what the pipeline makes of a
 :class:`~sims.plants.ft_sensor_model.RealisticFtSensor` (bias, drift, noise, quantisation, range,
-rotor vibration) sampled once per control period: the probe's 10 parameters compensated from the
-sensor frame's motion, a 30 Hz Butterworth. The sensor is tared in free flight over the first
-``tare_time``: b = mean(r − Y π) over those samples (the expected wrench per sample, so the vehicle
-may be moving; it must not touch anything), blended in over one period. Whatever flies it (the
-wall mission, a law) sees only ``state()``.
+rotor vibration) sampled once per control period (:class:`~sims.rigs.ft_measurement.FtMeasurement`): the probe's
+10 parameters compensated from the sensor frame's motion, a 30 Hz Butterworth. The sensor is tared
+held in hover at every reset (:meth:`~sims.rigs.ft_measurement.FtMeasurement.tare_held`: 0.2 s of
+samples, the rotors' vibration averaged over them). Whatever flies it (the wall mission, a law, the
+MAVLink stand-in, the hex-server) sees only ``state()``; :func:`probe_sim` builds one in hover as
+:func:`~sims.rigs.hexarotor.new_sim` builds the ideal one.
 """
 
 from __future__ import annotations
@@ -16,13 +17,18 @@ import numpy as np
 import pinocchio as pin
 
 from interaction.ft import BiasMode, ForceTorquePipeline, InertialParameters, LowPassDesign, PayloadCompensation, SensorBias, WrenchFilter
-from sims.plants.ft_sensor_model import MINI45, RealisticFtSensor
-from sims.plants.hexarotor import PROBE_SENSOR, HexSim, VehicleState
+from sims.plants.ft_sensor_model import HEXAROTOR_VIBRATION, MINI45, RealisticFtSensor
+from sims.plants.hexarotor import PROBE_SENSOR, HexSim, VehicleState, build_hexarotor_model, vehicle_on_ground
+from sims.plants.surfaces import Surface
+from sims.rigs.ft_measurement import FtMeasurement
+from sims.rigs.hexarotor import HOVER, hover_thrusts
 from sims.rigs.tunings import HEX_PERIOD
 
 PROBE_FILTER = LowPassDesign(order=2, cutoff=30.0, sample_rate=1.0 / HEX_PERIOD)
 """2nd-order Butterworth at 30 Hz, 500 Hz: −21 dB at the rotors' 90 Hz."""
-PROBE_TARE_TIME = 0.2  # [s] of free flight averaged for the tare
+PROBE_TARE_TIME = 0.2  # [s] of samples averaged for the tare
+PROBE_SENSOR_SEED = 37
+"""The probe sensor the hexarotor's contact scenarios share (hex-wall-ft's seed)."""
 
 
 def probe_pipeline(*, inertial: bool = True, filtered: bool = True) -> ForceTorquePipeline:
@@ -39,34 +45,49 @@ class RealisticProbeSim(HexSim):
         model, T_world_body: as :class:`HexSim`.
         sensor: the probe's sensor model.
         pipeline: the pipeline (:func:`probe_pipeline` by default).
-        tare_time: the free flight the tare averages [s].
     """
 
-    def __init__(self, model, T_world_body: pin.SE3, *, sensor: RealisticFtSensor, pipeline: ForceTorquePipeline | None = None, tare_time: float = PROBE_TARE_TIME) -> None:
-        self.sensor = sensor
-        self.pipeline = pipeline or probe_pipeline()
-        self._tare_samples = int(round(tare_time / HEX_PERIOD))
-        self._offsets: list[np.ndarray] = []
-        self._wrench_tip = np.zeros(6)
+    def __init__(self, model, T_world_body: pin.SE3, *, sensor: RealisticFtSensor, pipeline: ForceTorquePipeline | None = None) -> None:
+        self.ft = FtMeasurement(sensor, pipeline or probe_pipeline(), gravity_world=model.opt.gravity, period=HEX_PERIOD)
         super().__init__(model, T_world_body)
 
-    @property
-    def tared(self) -> bool:
-        return len(self._offsets) >= self._tare_samples
+    def reset(self, T_world_body: pin.SE3, thrusts: np.ndarray | None = None) -> None:
+        """As :meth:`HexSim.reset`, then tare held there, the rotors at ``thrusts`` (0.2 s of samples before the run)."""
+        super().reset(T_world_body, thrusts)
+        self.tare()
+
+    def tare(self) -> None:
+        """Tare held in the current state (0.2 s of samples ending now, the rotors at their present thrusts); the state's wrench is then one sample's."""
+        self.ft.tare_held(self.sensor_frame_sample(), self.time, tare_samples=round(PROBE_TARE_TIME / HEX_PERIOD), rotor_thrusts=self.data.act[:6])
+        self._wrench_tip = self.ft.measure(self.sensor_frame_sample(), self.time, rotor_thrusts=self.data.act[:6])
 
     def step(self, thrusts: np.ndarray, period: float) -> None:
         """Step the physics, then sample the sensor once and run the pipeline on it."""
         super().step(thrusts, period)
-        sample = self.sensor_frame_sample()
-        reading = self.sensor.read(sample.wrench_sensor, self.time, rotor_thrusts=self.data.act[:6])
-        gravity_sensor = sample.R_world_sensor.T @ self.model.opt.gravity
-        if not self.tared:
-            self._offsets.append(reading.wrench - self.pipeline.compensation.carried_wrench_sensor(sample.twist_sensor, sample.accel_sensor, gravity_sensor))
-            if self.tared:
-                self.pipeline.bias.tare(np.mean(self._offsets, axis=0), np.zeros(6))
-        self._wrench_tip = self.pipeline.step(reading.wrench, sample.twist_sensor, sample.accel_sensor, gravity_sensor, saturated=reading.saturated).wrench_ext_tip.copy()
+        self._wrench_tip = self.ft.measure(self.sensor_frame_sample(), self.time, rotor_thrusts=self.data.act[:6])
 
     def state(self) -> VehicleState:
-        """As :meth:`HexSim.state`, the tip wrench from the pipeline (zero until the first sample; NaN on a fault)."""
+        """As :meth:`HexSim.state`, the tip wrench from the pipeline (NaN on a fault)."""
         ideal = super().state()
-        return VehicleState(ideal.T_world_body, ideal.twist_body, ideal.accel_body, self._wrench_tip, ideal.thrusts)
+        return VehicleState(ideal.T_world_body, ideal.twist_body, ideal.accel_body, self._wrench_tip.copy(), ideal.thrusts)
+
+    def wrench_ext_tool_ideal(self) -> np.ndarray:
+        """Ground truth: the tip wrench of the ideal sensor through the known-probe driver (:meth:`HexSim.state`)."""
+        return super().state().wrench_ext_tool
+
+
+def probe_sim(surface: Surface | None = None, T_world_body: pin.SE3 | None = None, *, seed: int = PROBE_SENSOR_SEED) -> RealisticProbeSim:
+    """:func:`sims.rigs.hexarotor.new_sim` with the realistic probe sensor (:data:`MINI45` and the rotors'
+    vibration, seeded ``seed``): in hover at ``T_world_body`` (level at HOVER by default), tared there."""
+    T = T_world_body or pin.SE3(np.eye(3), HOVER.copy())
+    sim = RealisticProbeSim(build_hexarotor_model(surface), T, sensor=RealisticFtSensor(MINI45, seed=seed, vibration=HEXAROTOR_VIBRATION))
+    sim.reset(T, hover_thrusts(T))
+    return sim
+
+
+def probe_sim_on_ground(scene: str = "open", xy=(0.0, 0.0), *, seed: int = PROBE_SENSOR_SEED) -> RealisticProbeSim:
+    """:func:`sims.plants.hexarotor.vehicle_on_ground` with the realistic probe sensor, tared there once
+    at rest (rotors off), as a vehicle zeroes its F/T sensor on the ground before take-off."""
+    sim = vehicle_on_ground(scene, xy, plant=lambda model, T: RealisticProbeSim(model, T, sensor=RealisticFtSensor(MINI45, seed=seed, vibration=HEXAROTOR_VIBRATION)))
+    sim.tare()
+    return sim

@@ -1,5 +1,5 @@
-"""The figures and targets of a force regulated on a surface (arm-force, and arm-force-ft with the
-realistic wrist sensor): overshoot, settling, hold RMS, steady error and contact losses from first contact."""
+"""The figures and targets of a force regulated on a surface (arm-force): overshoot, settling, hold
+RMS, steady error and contact losses from first contact."""
 
 from __future__ import annotations
 

@@ -22,7 +22,8 @@ from interaction.types import LawStep
 from platforms.hexarotor.flight_controller import FlightSetpoint
 from sims.plants.hexarotor import HexSim, wall
 from sims.plants.scene_recording import SceneRecording
-from sims.rigs.hexarotor import HOVER, FlightLoop, log_vehicle_scene, new_sim, vehicle
+from sims.rigs.hexarotor import HOVER, FlightLoop, log_vehicle_scene, vehicle
+from sims.rigs.probe_ft import probe_sim
 from sims.rigs.tunings import HEX_PERIOD, WALL_FORCE_GAINS, WALL_MOTION_FREQUENCY
 from sims.tooling.identification import contact_losses, over_window, rms
 from sims.tooling.plots import Panel, save_figure
@@ -41,7 +42,7 @@ HEX_WALL_CONTACT_TARGETS = (
     at_least("slide_distance_m", 0.3, "m"),
     at_most("force_tracking_rms_from_contact_N", 0.12, "N"),  # from contact: 0.07 N with the feed-forward, 0.18 N without
 )
-"""What the wall task must reach (hex-wall-contact, and hex-wall-ft with the realistic probe sensor)."""
+"""What the wall task must reach (hex-wall-contact, in process on the realistic probe sensor, and hex-mavlink-wall)."""
 
 
 def probe_axis_constraint() -> np.ndarray:
@@ -116,8 +117,9 @@ WALL_START_BODY = pin.SE3(np.eye(3), np.array((1.0, 0.0, HOVER[2])))
 def wall_contact(
     recorder=None, progress=None, *, hold: float = 10.0, slide: float = 0.31, slide_speed: float = 0.05, duration: float = math.inf, plot: Path | None = None
 ) -> WallFigures:
-    """The whole task on the in-process vehicle (see :func:`wall_mission`)."""
-    sim = new_sim(wall(WALL_X, height=HOVER[2], stiffness=5000.0, friction=WALL_FRICTION, contact_timeconst=WALL_CONTACT_TIMECONST), WALL_START_BODY)
+    """The whole task on the in-process vehicle (see :func:`wall_mission`), its probe wrench from the
+    pipeline on the realistic sensor (:func:`sims.rigs.probe_ft.probe_sim`, tared in hover at the start)."""
+    sim = probe_sim(wall(WALL_X, height=HOVER[2], stiffness=5000.0, friction=WALL_FRICTION, contact_timeconst=WALL_CONTACT_TIMECONST), WALL_START_BODY)
     scene = SceneRecording.of(recorder, sim.model, robot="airframe")
     return wall_mission(InProcessWallVehicle(sim, scene), recorder, progress, hold=hold, slide=slide, slide_speed=slide_speed, duration=duration, scene=scene, plot=plot)
 

@@ -34,6 +34,7 @@ from sims.rigs.hand_guiding import admittance_guidance
 from sims.rigs.hands import hand_pulse
 from sims.rigs.table_force import ARM_FORCE_TARGETS, ContactForce, force_figures
 from sims.rigs.tunings import ARM_CONTACT_FORCE_GAINS, ARM_IMPEDANCE_GAINS, ARM_PERIOD, ARM_SAFETY_LIMITS
+from sims.rigs.wrist_ft import RealisticWristSim
 from sims.scenarios import RunOptions, register
 from sims.tooling.identification import SecondOrder, contact_losses, identify_least_squares, over_window, relative_error, rms
 from sims.tooling.report import ScenarioReport, Table, at_least, at_most, equal, reported
@@ -81,7 +82,7 @@ COMPLIANCE_SETTLED = 1.6  # [s]: the move's 0.5 s and the contact's settling
 def compliance_contact(case: ComplianceCase, duration: float = 2.0, recorder=None) -> ComplianceContact:
     """Compliance control (PD + g, seed 001 eq. (4)) pressing into the table."""
     face = HOME_TIP_HEIGHT - 0.002
-    sim = ArmSim(build_arm_model(table(face, stiffness=case.environment_stiffness)), HOME)
+    sim = RealisticWristSim(build_arm_model(table(face, stiffness=case.environment_stiffness)), HOME)
     T_desired = sim.tool_tip_pose()
     T_desired.translation = T_desired.translation + np.array((0.0, 0.0, face - case.depth - T_desired.translation[2]))
     stiffness = np.r_[np.full(3, case.robot_stiffness), np.full(3, 200.0)]
@@ -149,7 +150,7 @@ class ImpedancePulse:
 
 def impedance_pulse(formulation: Formulation, duration: float = 2.5, recorder=None) -> ImpedancePulse:
     """Push the tool in free space under the 6-D impedance."""
-    sim = ArmSim(build_arm_model(None), HOME)
+    sim = RealisticWristSim(build_arm_model(None), HOME)
     reference = PoseReference(sim.tool_tip_pose())
     direction_world = reference.T_world_desired.rotation[:, PULSE_AXIS]
     sim.hand = hand_pulse(direction_world)
@@ -285,7 +286,7 @@ def normal_constraint() -> np.ndarray:
 
 def force_regulation_on_table(duration: float = 3.0, recorder=None, progress=None) -> ContactForce:
     """Approach the table from 3 mm above and regulate FORCE_TARGET; figures from first contact."""
-    sim = ArmSim(build_arm_model(table(HOME_TIP_HEIGHT - 0.003, stiffness=10_000.0, contact_timeconst=CONTACT_TIMECONST)), HOME)
+    sim = RealisticWristSim(build_arm_model(table(HOME_TIP_HEIGHT - 0.003, stiffness=10_000.0, contact_timeconst=CONTACT_TIMECONST)), HOME)
     reference = PoseReference(sim.tool_tip_pose())
     law = HybridMotionForce(normal_constraint(), motion_gains=MotionGains.critically_damped(30.0, 6), force_gains=ARM_CONTACT_FORCE_GAINS, period=ARM_PERIOD, limits=ARM_SAFETY_LIMITS)
     setpoint = ContactSeekingForce(FORCE_TARGET)
@@ -348,7 +349,7 @@ def wipe(duration: float | None = None, recorder=None, progress=None) -> Wipe:
     The approach (1 s) starts 5 mm before the board with the contact-seeking set point.
     """
     q0 = board_posture()
-    sim = ArmSim(build_arm_model(board(BOARD_X, stiffness=20_000.0, contact_timeconst=CONTACT_TIMECONST)), q0)
+    sim = RealisticWristSim(build_arm_model(board(BOARD_X, stiffness=20_000.0, contact_timeconst=CONTACT_TIMECONST)), q0)
     start = sim.tool_tip_pose()
     goal = start * pin.SE3(np.eye(3), np.array((0.0, WIPE_LENGTH, 0.0)))  # along tool y = world y
     slide_start, slide_time = 1.0, WIPE_LENGTH / WIPE_SPEED
@@ -503,7 +504,7 @@ class FastTracking:
 def fast_tracking(duration: float = 3.0, recorder=None) -> FastTracking:
     """Track the circle with the 6-D impedance, Formulation.TASK_DYNAMICS (μ, γ and the reference's
     acceleration fed forward): with the exact model the tracking error stays near zero."""
-    sim = ArmSim(build_arm_model(None), HOME)
+    sim = RealisticWristSim(build_arm_model(None), HOME)
     T_start = sim.tool_tip_pose()
     law = SpatialImpedance(ARM_IMPEDANCE_GAINS, formulation=Formulation.TASK_DYNAMICS, limits=ARM_SAFETY_LIMITS)
     loop = TorqueLoop(sim, lambda tool, dynamics: law.step(tool, circle_reference(T_start, sim.time), dynamics))
@@ -574,7 +575,7 @@ class StiffContact:
 def stiff_contact(formulation: Formulation, duration: float = 3.0, recorder=None) -> StiffContact:
     """5 kN/m impedance pushing 1 cm into a rigid board (only the contact's own compliance)."""
     q0 = board_posture()
-    sim = ArmSim(build_arm_model(board(BOARD_X, stiffness=math.inf)), q0)
+    sim = RealisticWristSim(build_arm_model(board(BOARD_X, stiffness=math.inf)), q0)
     start = sim.tool_tip_pose()
     inside = start * pin.SE3(np.eye(3), np.array((0.0, 0.0, 0.015)))  # 1 cm past the face
     move = GeodesicMove(start, inside, 1.0)

@@ -48,12 +48,11 @@ from platforms.arm.controllers import ArmAdmittanceController, ArmTorqueControll
 from platforms.arm.inverse_kinematics import solve_pose
 from platforms.arm.model import HOME, ArmState
 from sims.plants.arm import PAYLOAD_BODY, SERVO_FREQUENCY, TOOL_SENSOR, ArmSim, Payload, build_arm_model
-from sims.plants.ft_sensor_model import MINI45, FtSensorSpec, RealisticFtSensor
+from sims.plants.ft_sensor_model import MINI45, RealisticFtSensor
 from sims.plants.surfaces import table
 from sims.rigs.arm import HOME_TIP_HEIGHT, arm_model
 from sims.rigs.hand_guiding import AdmittanceGuidance, admittance_figures
 from sims.rigs.hands import hand_guide
-from sims.rigs.table_force import ARM_FORCE_TARGETS, ContactForce, force_figures
 from sims.rigs.tunings import ARM_ADMITTANCE_GAINS, ARM_CONTACT_FORCE_GAINS, ARM_PERIOD, ARM_SAFETY_LIMITS
 from sims.scenarios import RunOptions, register
 from sims.tooling.plots import Panel, save_figure
@@ -389,20 +388,20 @@ class PressRecord:
     """‖b̂_f − b_f(REBIAS_AT)‖ at the end: the pipeline's bias against the sensor's true one at the re-bias instant (NaN if never reached) [N]."""
 
 
-def press_and_rebias(ramp_time: float | None, duration: float = PRESS_DURATION, *, spec: FtSensorSpec = WARM_UP_SENSOR) -> PressRecord:
+def press_and_rebias(ramp_time: float | None, duration: float = PRESS_DURATION) -> PressRecord:
     """Seed 002's hybrid force loop pressing PRESS_FORCE on the table (arm-force's table, law, gains and
     guarded approach), its F/T wrench from the :mod:`interaction.ft` pipeline on a realistic sensor
-    (``spec``: the warm-up one by default), tared at rest before contact. At REBIAS_AT
+    (:data:`WARM_UP_SENSOR`), tared at rest before contact. At REBIAS_AT
     the pipeline is re-biased from the readings averaged over REBIAS_AVERAGE and the contact wrench
     estimated from the joint torques over the same window,
     W_ext = −J⁻ᵀ τ_load (τ_load = τ − M q̈ − b − D q̇; independent of the sensor), blended in over ``ramp_time`` (None: no re-bias)."""
     model = build_arm_model(table(HOME_TIP_HEIGHT - 0.003, stiffness=10_000.0, contact_timeconst=_CONTACT_TIMECONST))
     sim = ArmSim(model, HOME)
-    sensor = RealisticFtSensor(spec, seed=PRESS_SEED)
+    sensor = RealisticFtSensor(WARM_UP_SENSOR, seed=PRESS_SEED)
     pipeline = ForceTorquePipeline(
         PayloadCompensation(InertialParameters.from_inertia(TOOL_SENSOR.tool_inertia), TOOL_SENSOR.T_sensor_tip),
         SensorBias(BiasMode.TARE, period=ARM_PERIOD, ramp_time=ARM_PERIOD if ramp_time is None else ramp_time),
-        range_sensor=spec.range,
+        range_sensor=WARM_UP_SENSOR.range,
     )
     gravity_world = model.opt.gravity
     tare_at_rest(sim, sensor, [pipeline], settle=REBIAS_RAMP)  # the same rest in every run, so their noise stays aligned
@@ -543,28 +542,6 @@ def run_arm_ft_rebias(options: RunOptions, report: ScenarioReport) -> None:
             ],
             title=f"arm-ft-rebias: re-bias at {REBIAS_AT} s while pressing {PRESS_FORCE:g} N (sensor in warm-up)",
         )
-
-
-# --------------------------------------------------------------------------------------------
-# arm-force-ft: arm-force with the realistic wrist sensor
-# --------------------------------------------------------------------------------------------
-
-
-def force_regulation_realistic(duration: float | None = None, recorder=None) -> ContactForce:
-    """arm-force's task (10 N on the table after the guarded approach, 3 s from the start of the
-    approach) with the wrench from the pipeline on the Mini45-like sensor, tared at rest first; the
-    figures are arm-force's, from MuJoCo's contact force (NaN if cut before the contact, ~0.45 s)."""
-    record = press_and_rebias(None, PRESS_DURATION if duration is None else duration, spec=MINI45)
-    if recorder is not None:
-        for i in range(0, len(record.times), 5):
-            recorder.log("arm_force_ft/contact_force", float(record.times[i]), float(record.contact_force_N[i]))
-    return force_figures(record.times, record.contact_force_N, PRESS_FORCE)
-
-
-@register("arm-force-ft", "arm-force flown with the realistic wrist sensor (Mini45-like bias, drift, noise, quantisation) through the interaction.ft pipeline")
-def run_arm_force_ft(options: RunOptions, report: ScenarioReport) -> None:
-    options.progress.start("force regulation, realistic sensor")
-    report.judge(force_regulation_realistic(options.duration, options.recorder), ARM_FORCE_TARGETS)
 
 
 # --------------------------------------------------------------------------------------------

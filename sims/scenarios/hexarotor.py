@@ -22,6 +22,7 @@ from sims.plants.hexarotor import DRAG
 from sims.plants.scene_recording import SceneRecording
 from sims.rigs.hands import one_minus_cosine_gust, probe_push
 from sims.rigs.hexarotor import HOVER, FlightLoop, attitude_error_deg, log_vehicle_scene, new_sim, tool_state, vehicle
+from sims.rigs.probe_ft import probe_sim
 from sims.rigs.tunings import HEX_ADMITTANCE_GAINS, HEX_IMPEDANCE_GAINS, HEX_PERIOD
 from sims.rigs.wall_mission import HEX_WALL_CONTACT_TARGETS, wall_contact
 from sims.scenarios import RunOptions, register
@@ -160,7 +161,7 @@ HEX_PUSH_RECORD = 3.0  # [s]: the fit needs the 0.2–0.8 s push and its decay
 
 def impedance_push(duration: float = 5.0, recorder=None) -> SecondOrder:
     """A half-sine 4 N push along the probe on the hovering vehicle; least-squares m [kg], b [N·s/m], k [N/m] along tool z."""
-    sim = new_sim()
+    sim = probe_sim()
     loop = FlightLoop(sim)
     reference = PoseReference(sim.T_world_body * vehicle().body.T_body_tool)
     law = SpatialImpedance(HEX_IMPEDANCE_GAINS, formulation=Formulation.TASK_DYNAMICS)  # the allocation is the limit
@@ -431,7 +432,7 @@ PUSH_END = 4.5  # [s] probe_push lets go
 def admittance_push(duration: float = 8.0, recorder=None) -> AdmittancePush:
     """A person pushes the probe tip (6 N sideways, then 4 N along the probe); the admittance's
     compliant frame is flown by the onboard position/attitude loops; compared with the equation."""
-    sim = new_sim()
+    sim = probe_sim()
     loop = FlightLoop(sim)
     T_body_tool = vehicle().body.T_body_tool
     reference = PoseReference(sim.T_world_body * T_body_tool)

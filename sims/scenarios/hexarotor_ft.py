@@ -1,5 +1,5 @@
-"""``hex-probe-ft``: the hexarotor's probe sensor, realistic, in accelerated free flight; ``hex-wall-ft``:
-the wall task flown with it.
+"""``hex-probe-ft``: the hexarotor's probe sensor, realistic, in accelerated free flight (the wall task
+flown with it is hex-wall-contact itself: :func:`sims.rigs.wall_mission.wall_contact`).
 
 The vehicle flies a Lissajous figure on its onboard flight controller (3.5 m/s² peak; ≥ 2 m/s² asked)
 with the probe's sensor modelled as :data:`~sims.plants.ft_sensor_model.MINI45` plus the rotors'
@@ -17,23 +17,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from platforms.hexarotor import Allocator
 from platforms.hexarotor.flight_controller import FlightSetpoint
 from sims.plants.ft_sensor_model import HEXAROTOR_VIBRATION, MINI45, RealisticFtSensor
-from sims.plants.hexarotor import build_hexarotor_model, wall
-from sims.rigs.hexarotor import HOVER, FlightLoop, new_sim, vehicle
-from sims.rigs.probe_ft import RealisticProbeSim, probe_pipeline
+from sims.rigs.hexarotor import HOVER, FlightLoop, new_sim
+from sims.rigs.probe_ft import probe_pipeline
 from sims.rigs.tunings import HEX_PERIOD
-from sims.rigs.wall_mission import (
-    HEX_WALL_CONTACT_TARGETS,
-    WALL_CONTACT_TIMECONST,
-    WALL_FRICTION,
-    WALL_START_BODY,
-    WALL_X,
-    InProcessWallVehicle,
-    WallFigures,
-    wall_mission,
-)
 from sims.scenarios import RunOptions, register
 from sims.tooling.report import ScenarioReport, at_least, at_most, reported
 
@@ -131,26 +119,3 @@ HEX_PROBE_FT_TARGETS = (
 def run_hex_probe_ft(options: RunOptions, report: ScenarioReport) -> None:
     options.progress.start("probe ft")
     report.judge(probe_ft(options.duration, options.recorder), HEX_PROBE_FT_TARGETS)
-
-
-# --------------------------------------------------------------------------------------------
-# hex-wall-ft: the wall task flown with the realistic probe sensor
-# --------------------------------------------------------------------------------------------
-
-WALL_SENSOR_SEED = 37
-
-
-def wall_contact_realistic(recorder=None, progress=None, *, duration: float = math.inf) -> WallFigures:
-    """hex-wall-contact's task (:func:`sims.rigs.wall_mission.wall_mission`), the probe wrench from the
-    pipeline on the realistic sensor (:class:`sims.rigs.probe_ft.RealisticProbeSim`), tared during the approach."""
-    sensor = RealisticFtSensor(MINI45, seed=WALL_SENSOR_SEED, vibration=HEXAROTOR_VIBRATION)
-    model = build_hexarotor_model(wall(WALL_X, height=HOVER[2], stiffness=5000.0, friction=WALL_FRICTION, contact_timeconst=WALL_CONTACT_TIMECONST))
-    sim = RealisticProbeSim(model, WALL_START_BODY, sensor=sensor)
-    sim.reset(WALL_START_BODY, Allocator(vehicle()).allocate(vehicle().body.hover_wrench_body(WALL_START_BODY.rotation)).thrusts)
-    return wall_mission(InProcessWallVehicle(sim), recorder, progress, duration=duration)
-
-
-@register("hex-wall-ft", "hex-wall-contact flown with the realistic probe sensor (bias, drift, noise, rotor vibration) through the interaction.ft pipeline")
-def run_hex_wall_ft(options: RunOptions, report: ScenarioReport) -> None:
-    options.progress.start("wall contact, realistic probe sensor")
-    report.judge(wall_contact_realistic(options.recorder, options.progress, duration=options.duration or math.inf), HEX_WALL_CONTACT_TARGETS)

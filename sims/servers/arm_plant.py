@@ -3,7 +3,10 @@
 Served by :class:`~sims.servers.plant_server.PlantServer` (the real-time loop, watchdog, single
 controller, status). The arm's part:
 
-* state: joint state, applied torque and F/T reading (``JOINT_STATE``), and the F/T alone;
+* state: joint state, applied torque and F/T reading (``JOINT_STATE``), and the F/T alone. The
+  reading is the sim's: ``interact arm-server`` serves the realistic wrist sensor through the
+  :mod:`interaction.ft` pipeline, as the sensor's driver beside a real arm would
+  (:class:`sims.rigs.wrist_ft.RealisticWristSim`; ``--ft-sensor ideal``: the ideal one);
 * commands: torque → the motors, deadline 20 ms; servo → the embedded joint servo (q_r, q̇_r, q̈_r),
   deadline 100 ms;
 * limits, as a motor driver has them: a torque command is clamped to the motors' range (the MJCF's

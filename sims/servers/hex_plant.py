@@ -3,7 +3,10 @@
 Served by :class:`~sims.servers.plant_server.PlantServer` (the real-time loop, watchdog, single
 controller, status). The vehicle's part:
 
-* state: pose, body twist and the probe's F/T reading (``BODY_STATE``), and the F/T alone;
+* state: pose, body twist and the probe's F/T reading (``BODY_STATE``), and the F/T alone. The
+  reading is the sim's: ``interact hex-server`` serves the realistic probe sensor through the
+  :mod:`interaction.ft` pipeline onboard (:func:`sims.rigs.probe_ft.probe_sim`; ``--ft-sensor
+  ideal``: the ideal one);
 * commands, both realised by the onboard allocation and rotor-lag compensation, as in-process:
   a body wrench (``BODY_WRENCH_COMMAND``, the interaction controller's level; deadline 20 ms), or a
   setpoint for the onboard flight controller (``SETPOINT_COMMAND``; deadline 100 ms);

@@ -30,7 +30,10 @@ What it implements (PX4 behaviour where PX4 has one):
 * Telemetry at PX4-like rates (sim time), changeable with SET_MESSAGE_INTERVAL: ATTITUDE,
   ATTITUDE_QUATERNION, LOCAL_POSITION_NED, ODOMETRY, HOME_POSITION, HIGHRES_IMU, SYS_STATUS (pre-arm-check bit
   0x10000000 when armable), EXTENDED_SYS_STATE, GLOBAL_POSITION_INT and GPS_RAW_INT around the
-  home position, ACTUATOR_OUTPUT_STATUS, TOOL_WRENCH.
+  home position, ACTUATOR_OUTPUT_STATUS, TOOL_WRENCH. TOOL_WRENCH is what a real probe sensor and
+  its onboard driver give (``ft_sensor="realistic"``, the default: the Mini45-like sensor with the
+  rotors' vibration through the :mod:`interaction.ft` pipeline, tared on the ground before
+  take-off; :func:`sims.rigs.probe_ft.probe_sim_on_ground`), or the ideal one (``"ideal"``).
 * The PARAM protocol over the flight and interaction parameters (:mod:`sims.vehicle.params`).
 * MAVLink 2 signing with ``--signing-key``: unsigned messages other than HEARTBEAT are refused
   (PARAM_SET and mode changes among them); timestamps as the MAVLink 2 spec has them
@@ -68,6 +71,7 @@ from platforms.hexarotor.flight_controller import FlightController
 from platforms.hexarotor.rotor_dynamics import RotorLagCompensation
 from sims.plants.hexarotor import VehicleState, vehicle_on_ground
 from sims.plants.hexarotor_sensors import HOME, HexSensors
+from sims.rigs.probe_ft import probe_sim_on_ground
 from sims.rigs.tunings import HEX_PERIOD
 from sims.vehicle.offboard import SetpointDecoder, normalised_thrust_scale
 from sims.vehicle.params import Parameters
@@ -137,6 +141,10 @@ def requested_mode(main: int, sub: int) -> Mode | None:
     return mode if mode in SELECTABLE_MODES else None
 
 
+FT_SENSORS = ("realistic", "ideal")
+"""What the probe's TOOL_WRENCH is read from (see :class:`StandInVehicle`)."""
+
+
 class StandInVehicle:
     """The vehicle process (see the module docstring).
 
@@ -148,12 +156,17 @@ class StandInVehicle:
         start_xy: where the vehicle stands on the ground, world frame [m].
         peers: ``udpin`` only: how many peers it serves at once, and after how long a silence [s]
             one is forgotten (:class:`links.mavlink.endpoint.PeerPolicy`).
+        ft_sensor: "realistic" (the probe's sensor as a real vehicle has it) or "ideal" (MuJoCo's reading, the known probe compensated).
     """
 
-    def __init__(self, address: str, *, lockstep: bool = False, scene: str = "open", signing_key: bytes | None = None, start_xy=(1.0, 0.0), peers: PeerPolicy = DEFAULT_PEERS) -> None:
+    def __init__(
+        self, address: str, *, lockstep: bool = False, scene: str = "open", signing_key: bytes | None = None, start_xy=(1.0, 0.0), peers: PeerPolicy = DEFAULT_PEERS, ft_sensor: str = "realistic"
+    ) -> None:
+        if ft_sensor not in FT_SENSORS:
+            raise ConfigurationError(f"ft_sensor must be one of {FT_SENSORS}, got {ft_sensor!r}")
         self.model = HexarotorModel.load()
         self.sensors = HexSensors(self.model)  # telemetry is the estimator's output: no noise
-        self.sim = vehicle_on_ground(scene, start_xy)
+        self.sim = probe_sim_on_ground(scene, start_xy) if ft_sensor == "realistic" else vehicle_on_ground(scene, start_xy)
         self.flight = FlightController(self.model, period=HEX_PERIOD)
         self.allocator = Allocator(self.model)
         self.rotors = RotorLagCompensation(self.model.rotor_time_constant, HEX_PERIOD, self.model.thrust_max)

@@ -9,7 +9,6 @@ import pytest
 from interaction.ft import icosahedron_directions
 from platforms.arm.model import HOME
 from sims.rigs.arm import arm_model
-from sims.rigs.table_force import ARM_FORCE_TARGETS
 from sims.scenarios import RunOptions, arm_ft, get
 
 pytestmark = [pytest.mark.slow]
@@ -37,7 +36,7 @@ def test_static_calibration_meets_the_issue_targets() -> None:
     assert result.condition_number == pytest.approx(1.0, abs=1e-6)
 
 
-FT_SCENARIOS = ("arm-ft-calibration", "arm-ft-inertial", "arm-ft-rebias", "arm-force-ft", "arm-payload-pickup", "arm-admittance-payload", "hex-probe-ft", "hex-wall-ft")
+FT_SCENARIOS = ("arm-ft-calibration", "arm-ft-inertial", "arm-ft-rebias", "arm-payload-pickup", "arm-admittance-payload", "hex-probe-ft")
 
 
 @pytest.mark.parametrize("name", FT_SCENARIOS)
@@ -83,10 +82,3 @@ def test_hand_guiding_with_the_calibrated_payload_stays_put_and_follows_the_hand
     assert result.drift_uncompensated_m > 0.1 and result.sink_uncompensated_m > 0.1
     assert result.guided.tracking_rmse_m <= 0.002
     assert result.guided.oscillation_growth_per_s < 0.0
-
-
-def test_arm_force_meets_its_targets_with_the_realistic_wrist_sensor() -> None:
-    """arm-force's targets, every one, with the wrench from the pipeline on the Mini45-like sensor."""
-    figures = arm_ft.force_regulation_realistic()
-    for target in ARM_FORCE_TARGETS:
-        assert target.of(figures).ok, target.of(figures)

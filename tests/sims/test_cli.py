@@ -117,8 +117,8 @@ CUT_SHORT = [("hex-hover-tilted", "2"), ("hex-saturation", "0.9"), ("hex-admitta
 
 
 CUT_SHORT_IN_PROCESS = {
-    "arm-admittance-payload", "arm-force-ft", "arm-ft-calibration", "arm-ft-inertial", "arm-ft-rebias", "arm-payload-pickup",  # test_arm_ft_scenarios
-    "hex-probe-ft", "hex-wall-ft",  # test_hexarotor_ft_scenarios
+    "arm-admittance-payload", "arm-ft-calibration", "arm-ft-inertial", "arm-ft-rebias", "arm-payload-pickup",  # test_arm_ft_scenarios
+    "hex-probe-ft",  # test_hexarotor_ft_scenarios
 }  # fmt: skip
 """Scenarios whose cut-short run is tested in their own test module, in-process."""
 
