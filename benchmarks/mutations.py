@@ -151,7 +151,7 @@ MUTATIONS = (
     Mutation("ft: a new bias taken at once (no ramp)", "interaction/ft/bias.py", "self._ramp_samples = int(round(ramp_time / period))", "self._ramp_samples = 1", ("arm-ft-rebias",)),
     Mutation("ft: the change detector's window never drops old terms", "interaction/ft/identification.py", "self.statistic += term - self._terms[self._next]", "self.statistic += term", ("arm-payload-pickup",)),
     Mutation("ft: RLS covariance not re-opened on a detected change", "sims/scenarios/arm_ft.py", "            rls.restart(PICKUP_REOPEN)\n", "", ("arm-payload-pickup",)),
-    Mutation("ft: the low-pass's state not carried between samples", "interaction/ft/filter.py", "filtered, self._zi = scipy.signal.sosfilt", "filtered, _ = scipy.signal.sosfilt", ("hex-probe-ft", "arm-ft-inertial")),
+    Mutation("ft: the low-pass's state not carried between samples", "interaction/ft/filter.py", "zip(self._coefficients, self._state)", "zip(self._coefficients, self._state.copy())", ("hex-probe-ft", "arm-ft-inertial")),
 )
 
 

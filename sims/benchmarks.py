@@ -216,7 +216,7 @@ def bench_ft_pipeline(n: int) -> BenchResult:
 
 
 def bench_ft_pipeline_unfiltered(n: int) -> BenchResult:
-    """The same without the filter (what sosfilt's per-call overhead costs is the difference)."""
+    """The same without the filter (what the filter's per-sample recursion costs is the difference)."""
     rng = np.random.default_rng(0)
     pipeline = _ft_pipeline(False)
     reading, twist, accel, gravity = rng.normal(size=6), rng.normal(size=6), rng.normal(size=6), np.array((0.0, 0.0, -9.81))

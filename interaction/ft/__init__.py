@@ -24,6 +24,8 @@ from interaction.ft.identification import (
     StaticIdentification,
     icosahedron_directions,
     identify_static,
+    physically_consistent,
+    pseudo_inertia,
 )
 from interaction.ft.payload import InertialParameters, payload_regressor
 from interaction.ft.pipeline import ForceTorquePipeline, FtSample
@@ -43,4 +45,6 @@ __all__ = [
     "icosahedron_directions",
     "identify_static",
     "payload_regressor",
+    "physically_consistent",
+    "pseudo_inertia",
 ]

@@ -3,8 +3,11 @@
 The design is scipy's (``scipy.signal.butter(order, cutoff, fs=rate, output="sos")``): a maximally
 flat magnitude, −3 dB at the cutoff, DC gain 1; second-order sections keep it well conditioned at
 low cutoffs where the transfer-function form is not (scipy's ``butter`` documentation). It is run
-sample by sample with ``scipy.signal.sosfilt`` and its state ``zi`` (six channels at once), started
-in the steady state of the first sample (``sosfilt_zi``) so that it does not ring at start-up.
+sample by sample on six channels at once with each section's state, in the direct form II transposed
+that ``scipy.signal.sosfilt`` runs (y = b₀x + z₀, z₀ ← b₁x − a₁y + z₁, z₁ ← b₂x − a₂y), written out
+because one ``sosfilt`` call on a single sample costs ~40 µs of argument handling against ~5 µs for
+the recursion; started in the steady state of the first sample (``sosfilt_zi``) so that it does not
+ring at start-up.
 
 The deadband acts on the norms of force and torque, not per axis: f ↦ f · max(0, 1 − d_f / ‖f‖).
 It keeps the direction, does not depend on the frame's axes, and is continuous (no jump of d at the
@@ -67,22 +70,26 @@ class WrenchFilter:
         if not isinstance(design, LowPassDesign):
             raise ConfigurationError(f"design must be a LowPassDesign, got {type(design).__name__}")
         self.design = design
-        self._sos = np.array(design.sos)  # sosfilt's Cython kernel refuses a read-only buffer
-        self._zi_unit = scipy.signal.sosfilt_zi(design.sos)[:, None, :]  # (sections, 1, 2): steady state for a unit input
-        self._zi: np.ndarray | None = None
-        self._column = np.empty((6, 1))
+        self._coefficients = tuple((b0, b1, b2, a1, a2) for b0, b1, b2, _, a1, a2 in design.sos.tolist())  # a₀ = 1 (scipy normalises)
+        self._zi_unit = scipy.signal.sosfilt_zi(design.sos)[:, :, None]  # (sections, 2, 1): steady state for a unit input
+        self._state: np.ndarray | None = None
+        """(z₀, z₁) per section and channel, (sections, 2, 6)."""
 
     def reset(self, wrench: np.ndarray) -> None:
         """Start in the steady state of a constant input ``wrench``."""
-        self._zi = self._zi_unit * np.asarray(wrench, dtype=float)[None, :, None]
+        self._state = self._zi_unit * np.asarray(wrench, dtype=float)[None, None, :]
 
     def step(self, wrench: np.ndarray) -> np.ndarray:
         """Filter one sample (the first one sets the state, see :meth:`reset`); deadband after the filter."""
-        if self._zi is None:
+        if self._state is None:
             self.reset(wrench)
-        self._column[:, 0] = wrench
-        filtered, self._zi = scipy.signal.sosfilt(self._sos, self._column, axis=-1, zi=self._zi)
-        out = filtered[:, 0]
+        x = np.asarray(wrench, dtype=float)
+        for (b0, b1, b2, a1, a2), z in zip(self._coefficients, self._state):
+            y = b0 * x + z[0]
+            z[0] = b1 * x - a1 * y + z[1]
+            z[1] = b2 * x - a2 * y
+            x = y
+        out = x  # a new array: the last section's output
         if self.design.deadband_force > 0.0:
             _deadband(out[:3], self.design.deadband_force)
         if self.design.deadband_torque > 0.0:

@@ -23,6 +23,13 @@ The measurement model, with no contact (:mod:`interaction.ft.payload` eq. (1), b
     excitation motion); with λ < 1 old data are forgotten with time constant 1 / ((1 − λ) f), so a
     payload picked up mid-task is re-identified; :meth:`RecursiveInertialIdentification.restart`
     re-opens the covariance when a change is detected.
+    The recursion itself is unconstrained: with noise and a motion that excites the inertia poorly,
+    π̂ can describe no physical body (a negative mass or principal moment, moments that break the
+    triangle inequality). :func:`physically_consistent` projects an estimate onto the consistent set,
+    the pseudo-inertia J(π) positive semidefinite (Wensing, Kim & Slotine, "Linear matrix inequalities
+    for physically consistent inertial parameter identification: a statistical perspective on the
+    mass distribution", IEEE RA-L 3(1), 2018: J ⪰ 0 iff a non-negative mass density has these
+    parameters), for use (compensation) without feeding the projection back into θ̂.
 (c) Change detection in free motion: the whitened residual e = (r − Φ θ̂) / σ is χ² with 6 degrees
     of freedom per sample when the model holds; the sum over a sliding window of n samples is tested
     against the χ²(6n) quantile 1 − α (a window χ² test, as in Basseville & Nikiforov, "Detection of
@@ -115,6 +122,43 @@ def identify_static(gravity_sensor: np.ndarray, readings_sensor: np.ndarray) -> 
     )
 
 
+def pseudo_inertia(inertial_vector: np.ndarray) -> np.ndarray:
+    """J(π) = [[Σ, h], [hᵀ, m]] (4 × 4), Σ = ½ tr(Ī) I₃ − Ī, h = m c, Ī the rotational inertia about
+    the origin (Wensing, Kim & Slotine 2018): J = ∫ ρ(x) [x; 1][x; 1]ᵀ dV, linear in π."""
+    m, h, (xx, xy, yy, xz, yz, zz) = inertial_vector[0], inertial_vector[1:4], inertial_vector[4:10]
+    inertia = np.array(((xx, xy, xz), (xy, yy, yz), (xz, yz, zz)))
+    J = np.empty((4, 4))
+    J[:3, :3] = 0.5 * np.trace(inertia) * np.eye(3) - inertia
+    J[:3, 3] = J[3, :3] = h
+    J[3, 3] = m
+    return J
+
+
+def _inertial_vector(J: np.ndarray) -> np.ndarray:
+    """π from J: Ī = tr(Σ) I₃ − Σ (tr Σ = ½ tr Ī), h and m read off."""
+    inertia = np.trace(J[:3, :3]) * np.eye(3) - J[:3, :3]
+    return np.array((J[3, 3], *J[:3, 3], inertia[0, 0], inertia[0, 1], inertia[1, 1], inertia[0, 2], inertia[1, 2], inertia[2, 2]))
+
+
+def physically_consistent(inertial_vector: object, *, margin: float) -> np.ndarray:
+    """The nearest π (10,) whose pseudo-inertia has J ⪰ margin · I₄, nearest in J's Frobenius norm.
+
+    That set is convex and the projection onto it is J's eigenvalues clipped at ``margin`` (Higham,
+    "Computing a nearest symmetric positive semidefinite matrix", Linear Algebra Appl. 103, 1988); it
+    is never farther from any π in the set than the estimate was. A π already in it is returned as it
+    came (exact data keep exact parameters). ``margin`` > 0 [kg, kg·m²] keeps the mass positive
+    (m = J₄₄ ≥ margin) and the body non-degenerate.
+    """
+    vector = np.array(as_vector("inertial_vector", inertial_vector, 10))
+    check_finite("inertial_vector", vector)
+    if not (margin >= 0.0 and math.isfinite(margin)):
+        raise ConfigurationError(f"margin must be finite and >= 0, got {margin}")
+    eigenvalues, eigenvectors = np.linalg.eigh(pseudo_inertia(vector))
+    if eigenvalues[0] >= margin:
+        return vector
+    return _inertial_vector((eigenvectors * np.maximum(eigenvalues, margin)) @ eigenvectors.T)
+
+
 class RecursiveInertialIdentification:
     """(b): RLS of θ = (π, b) ∈ R¹⁶ with forgetting, one update per sample of free motion.
 
@@ -146,7 +190,7 @@ class RecursiveInertialIdentification:
 
     @property
     def inertial_vector(self) -> np.ndarray:
-        """π̂ (10,) (may be non-physical before the motion has excited every parameter)."""
+        """π̂ (10,) (may be non-physical before the motion has excited every parameter: :func:`physically_consistent`)."""
         return self.theta[:10].copy()
 
     @property

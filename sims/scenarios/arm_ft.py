@@ -42,6 +42,7 @@ from interaction.ft import (
     WrenchFilter,
     icosahedron_directions,
     identify_static,
+    physically_consistent,
 )
 from interaction.trajectory import ContactSeekingForce
 from platforms.arm.controllers import ArmAdmittanceController, ArmTorqueController
@@ -556,6 +557,7 @@ PICKUP_RESIDUAL_SIGMA = 2.0 * MINI45.noise_sigma
 """σ the detector whitens with: the sensor's noise, doubled for what the model leaves."""
 PICKUP_FORGETTING = 0.999  # λ: a 1 s memory at 1 kHz
 PICKUP_REOPEN = 1e3  # P after a detected change
+PICKUP_CONSISTENCY_MARGIN = 1e-7  # [kg, kg·m²] the adopted π's pseudo-inertia ⪰ this (the tool's smallest eigenvalue: 2.5e-5)
 _MASSLESS = (1e-6, (1e-9, 1e-9, 1e-9))  # [kg, kg·m²] the payload body before the pickup (MuJoCo wants a mass)
 
 
@@ -636,7 +638,7 @@ def payload_pickup(duration: float | None = None, recorder=None, progress=None, 
         good[k] = abs(estimate[0] - truth.mass) <= 0.01 * truth.mass and estimate[0] > 0 and np.linalg.norm(estimate[1:4] / estimate[0] - truth.com_sensor) <= 0.002
         settled = k >= recent and not math.isnan(detected_at) and np.all(np.abs(masses[k - recent : k + 1] - masses[k - recent : k + 1].mean()) <= 0.01 * abs(masses[k - recent : k + 1].mean()))
         if settled and not adopted:
-            pipeline.replace_parameters(PayloadCompensation(InertialParameters(estimate), TOOL_SENSOR.T_sensor_tip))
+            pipeline.replace_parameters(PayloadCompensation(InertialParameters(physically_consistent(estimate, margin=PICKUP_CONSISTENCY_MARGIN)), TOOL_SENSOR.T_sensor_tip))
             pipeline.bias.set_estimate(rls.bias_sensor)
             adopted, adopted_at = True, t
         forces[k] = pipeline.step(reading.wrench, sample.twist_sensor, sample.accel_sensor, gravity_sensor, saturated=reading.saturated).wrench_ext_tip[:3]

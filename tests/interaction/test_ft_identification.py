@@ -7,7 +7,17 @@ import pinocchio as pin
 import pytest
 
 from interaction import ConfigurationError
-from interaction.ft import PayloadChangeDetector, RecursiveInertialIdentification, icosahedron_directions, identify_static, payload_regressor
+from interaction.errors import InteractionError
+from interaction.ft import (
+    InertialParameters,
+    PayloadChangeDetector,
+    RecursiveInertialIdentification,
+    icosahedron_directions,
+    identify_static,
+    payload_regressor,
+    physically_consistent,
+    pseudo_inertia,
+)
 
 G = 9.81  # [m/s²]
 BODY = pin.Inertia(1.7, np.array((0.04, -0.01, 0.05)), np.array(((3e-3, 2e-4, -1e-4), (2e-4, 4e-3, 3e-4), (-1e-4, 3e-4, 1.5e-3))))
@@ -70,6 +80,7 @@ def test_rls_recovers_all_ten_parameters_and_bias_from_exact_data(rng) -> None:
         reading = (BODY * pin.Motion(accel - np.r_[gravity, 0, 0, 0]) + V.cross(BODY * V)).vector + BIAS  # spatial-inertia algebra, not the regressor
         rls.update(reading, twist, accel, gravity)
     np.testing.assert_allclose(rls.theta, truth, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(physically_consistent(rls.inertial_vector, margin=1e-7), rls.inertial_vector)  # consistent already: untouched
 
 
 def test_rls_with_forgetting_reidentifies_a_picked_up_payload(rng) -> None:
@@ -108,3 +119,60 @@ def test_rls_and_detector_skip_a_bad_sample(rng) -> None:
     detector = PayloadChangeDetector(np.ones(6), window=2, false_alarm=1e-3)
     assert not detector.update(residual)
     assert not detector.update(np.zeros(6)) and not detector.update(np.zeros(6)) and detector.statistic == 0.0
+
+
+def test_pseudo_inertia_is_the_second_moment_of_the_mass() -> None:
+    """For a cloud of point masses, J(π) = Σ mᵢ [xᵢ; 1][xᵢ; 1]ᵀ (π summed from Pinocchio's point inertias): positive definite."""
+    rng = np.random.default_rng(3)
+    masses, points = rng.uniform(0.1, 1.0, 7), rng.normal(scale=0.05, size=(7, 3))
+    pi = sum(pin.Inertia(m, x, np.zeros((3, 3))).toDynamicParameters() for m, x in zip(masses, points))
+    moment = sum(m * np.outer(np.r_[x, 1.0], np.r_[x, 1.0]) for m, x in zip(masses, points))
+    np.testing.assert_allclose(pseudo_inertia(pi), moment, atol=1e-15)
+    assert np.linalg.eigvalsh(pseudo_inertia(pi))[0] > 0
+
+
+def _principal_moments_about_com(pi: np.ndarray) -> np.ndarray:
+    """Eigenvalues of I_c = Ī − m [c]ₓᵀ[c]ₓ, written out from π (not from J)."""
+    m, c = pi[0], pi[1:4] / pi[0]
+    xx, xy, yy, xz, yz, zz = pi[4:]
+    inertia_origin = np.array(((xx, xy, xz), (xy, yy, yz), (xz, yz, zz)))
+    return np.linalg.eigvalsh(inertia_origin - m * (np.dot(c, c) * np.eye(3) - np.outer(c, c)))
+
+
+def test_a_poorly_excited_noisy_fit_goes_non_physical_and_the_projection_is_a_body_closer_to_the_truth() -> None:
+    """The 0.2 kg tool, 500 samples of slow motion (ω ~ 0.2 rad/s, ω̇ ~ 2 rad/s²) and the Mini45's noise: the
+    unconstrained RLS estimate has a negative pseudo-inertia eigenvalue; projected (margin 1e-7) it has
+    m > 0, principal moments ≥ 0 that meet the triangle inequalities, J no farther from the truth's, and it is the set's
+    nearest point to the estimate (the projection's variational inequality against three members)."""
+    tool = pin.Inertia(0.2, np.array((0.0, 0.0, 0.03)), np.diag((1e-4, 1e-4, 5e-5)))
+    sigma = np.array((1 / 16, 1 / 16, 1 / 16, 1 / 752, 1 / 752, 1 / 752))  # [N, N·m]
+    rng = np.random.default_rng(0)
+    rls = RecursiveInertialIdentification(forgetting=1.0, initial_covariance=1e6)
+    for _ in range(500):
+        quaternion = rng.normal(size=4)
+        R = pin.Quaternion(*(quaternion / np.linalg.norm(quaternion))).toRotationMatrix()
+        twist, accel = np.r_[rng.normal(scale=0.05, size=3), rng.normal(scale=0.2, size=3)], np.r_[rng.normal(scale=0.3, size=3), rng.normal(scale=2.0, size=3)]
+        gravity = R.T @ np.array((0.0, 0.0, -G))
+        V = pin.Motion(twist)
+        reading = (tool * pin.Motion(accel - np.r_[gravity, 0, 0, 0]) + V.cross(tool * V)).vector + rng.normal(size=6) * sigma
+        rls.update(reading, twist, accel, gravity)
+    estimate, truth = rls.inertial_vector, tool.toDynamicParameters()
+    assert np.linalg.eigvalsh(pseudo_inertia(estimate))[0] < 0  # the unconstrained fit is no body
+    projected = physically_consistent(estimate, margin=1e-7)
+    assert np.linalg.eigvalsh(pseudo_inertia(projected))[0] >= 1e-7 - 1e-15
+    InertialParameters(projected)  # a positive mass: the compensation accepts it
+    moments = np.sort(_principal_moments_about_com(projected))
+    assert moments[0] >= 0 and moments[2] <= moments[0] + moments[1] + 1e-12
+    distance = np.linalg.norm(pseudo_inertia(projected) - pseudo_inertia(truth))
+    assert distance <= np.linalg.norm(pseudo_inertia(estimate) - pseudo_inertia(truth))
+    # the nearest point of the convex set {J ⪰ εI}: ⟨Ĵ − J_p, Y − J_p⟩ ≤ 0 for every Y in it (the truth, εI, a point cloud)
+    cloud = sum(pin.Inertia(0.05, x, np.zeros((3, 3))).toDynamicParameters() for x in rng.normal(scale=0.05, size=(6, 3)))
+    for member in (pseudo_inertia(truth), 1e-7 * np.eye(4), pseudo_inertia(cloud)):
+        assert np.sum((pseudo_inertia(estimate) - pseudo_inertia(projected)) * (member - pseudo_inertia(projected))) <= 1e-15
+
+
+@pytest.mark.parametrize(("vector", "margin"), [(np.full(10, np.nan), 1e-7), (np.ones(10), -1.0), (np.ones(10), np.inf), (np.ones(9), 1e-7)])
+def test_physically_consistent_refuses_bad_input(vector, margin) -> None:
+    """NaN parameters, a negative or infinite margin, a wrong length: refused with the package's errors."""
+    with pytest.raises(InteractionError):
+        physically_consistent(vector, margin=margin)

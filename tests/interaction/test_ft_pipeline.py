@@ -93,6 +93,19 @@ def test_butterworth_dc_gain_one_and_minus_3_dB_at_the_cutoff(order: int) -> Non
     assert 20 * math.log10(1.0 / math.sqrt(2.0)) == pytest.approx(-3.0103, abs=1e-4)
 
 
+@pytest.mark.parametrize("order", [1, 2, 5])
+def test_stepped_per_sample_it_is_scipys_sosfilt_over_the_whole_record(order: int) -> None:
+    """500 random 6-D samples stepped one by one equal scipy.signal.sosfilt run on the whole record from
+    the same start (sosfilt_zi × the first sample) to 1e-12: the same recursion, the state carried."""
+    design = LowPassDesign(order, 30.0, RATE)
+    samples = np.random.default_rng(order).normal(size=(500, 6)) * (1.0, 2.0, 3.0, 0.1, 0.2, 0.3)
+    stepped = WrenchFilter(design)
+    outputs = np.array([stepped.step(sample) for sample in samples])
+    zi = scipy.signal.sosfilt_zi(design.sos)[:, :, None] * samples[0][None, None, :]
+    batch, _ = scipy.signal.sosfilt(np.array(design.sos), samples, axis=0, zi=zi)  # its kernel refuses a read-only buffer
+    np.testing.assert_allclose(outputs, batch, rtol=0, atol=1e-12)
+
+
 def test_deadband_shrinks_the_norm_and_keeps_the_direction() -> None:
     """f ↦ f (1 − d/‖f‖) above d, 0 below; torque likewise with its own width."""
     design = LowPassDesign(2, 400.0, RATE, deadband_force=0.5, deadband_torque=0.02)
