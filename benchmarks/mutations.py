@@ -151,6 +151,13 @@ MUTATIONS = (
     Mutation("ft: a new bias taken at once (no ramp)", "interaction/ft/bias.py", "self._ramp_samples = int(round(ramp_time / period))", "self._ramp_samples = 1", ("arm-ft-rebias",)),
     Mutation("ft: the change detector's window never drops old terms", "interaction/ft/identification.py", "self.statistic += term - self._terms[self._next]", "self.statistic += term", ("arm-payload-pickup",)),
     Mutation("ft: RLS covariance not re-opened on a detected change", "sims/scenarios/arm_ft.py", "            rls.restart(PICKUP_REOPEN)\n", "", ("arm-payload-pickup",)),
+    Mutation(
+        "ft: the contact scenarios' held tare skipped (the sensor's bias read as a contact)",
+        "sims/rigs/ft_measurement.py",
+        "        self.pipeline.tare(np.mean(readings, axis=0), sample.twist_sensor, sample.accel_sensor, gravity_sensor)\n",
+        "",
+        ("arm-admittance", "hex-wall-contact"),
+    ),
     Mutation("ft: the low-pass's state not carried between samples", "interaction/ft/filter.py", "zip(self._coefficients, self._state)", "zip(self._coefficients, self._state.copy())", ("hex-probe-ft", "arm-ft-inertial")),
 )
 
