@@ -172,5 +172,5 @@ class RealisticFtSensor:
                 raise ConfigurationError("a sensor with rotor vibration needs the rotor thrusts")
             analog = analog + self.vibration_wrench(time, rotor_thrusts)
         saturated = np.abs(analog) >= spec.range
-        wrench = np.clip(np.round(analog / spec.quantum) * spec.quantum, -spec.range, spec.range)
+        wrench = np.minimum(np.maximum(np.rint(analog / spec.quantum) * spec.quantum, -spec.range), spec.range)  # np.clip and np.round cost 5 µs each on 6 values
         return FtReading(wrench, saturated, np.array(ideal_sensor, dtype=float), bias)

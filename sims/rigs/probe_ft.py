@@ -67,9 +67,10 @@ class RealisticProbeSim(HexSim):
         self._wrench_tip = self.ft.measure(self.sensor_frame_sample(), self.time, rotor_thrusts=self.data.act[:6])
 
     def state(self) -> VehicleState:
-        """As :meth:`HexSim.state`, the tip wrench from the pipeline (NaN on a fault)."""
-        ideal = super().state()
-        return VehicleState(ideal.T_world_body, ideal.twist_body, ideal.accel_body, self._wrench_tip.copy(), ideal.thrusts)
+        """As :meth:`HexSim.state`, the tip wrench from the pipeline (NaN on a fault; the ideal driver's is not computed)."""
+        T = self.T_world_body
+        twist_body = np.concatenate((T.rotation.T.dot(self.data.qvel[:3]), self.data.qvel[3:6]))
+        return VehicleState(T, twist_body, self._sensed_motion()[1], self._wrench_tip.copy(), self.data.act[:6].copy())
 
     def wrench_ext_tool_ideal(self) -> np.ndarray:
         """Ground truth: the tip wrench of the ideal sensor through the known-probe driver (:meth:`HexSim.state`)."""
