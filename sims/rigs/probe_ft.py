@@ -28,7 +28,7 @@ PROBE_FILTER = LowPassDesign(order=2, cutoff=30.0, sample_rate=1.0 / HEX_PERIOD)
 """2nd-order Butterworth at 30 Hz, 500 Hz: −21 dB at the rotors' 90 Hz."""
 PROBE_TARE_TIME = 0.2  # [s] of samples averaged for the tare
 PROBE_SENSOR_SEED = 37
-"""The probe sensor the hexarotor's contact scenarios share (hex-wall-ft's seed)."""
+"""The probe sensor the hexarotor's contact scenarios share (the seed the former hex-wall-ft flew with)."""
 
 
 def probe_pipeline(*, inertial: bool = True, filtered: bool = True) -> ForceTorquePipeline:

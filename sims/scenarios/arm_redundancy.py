@@ -29,6 +29,7 @@ from sims.plants.arm import ArmSim, BodyPush, SpringDamperEnvironment, build_arm
 from sims.rigs.arm import VARIANTS, null_space_controller
 from sims.rigs.hands import elbow_push
 from sims.rigs.tunings import ARM_PERIOD
+from sims.rigs.wrist_ft import RealisticWristSim
 from sims.scenarios import RunOptions, register
 from sims.tooling.identification import rms
 from sims.tooling.plots import Panel, save_figure
@@ -336,7 +337,7 @@ class Trial:
 def press_trial(setup: LearningSetup, profile: ImpedanceProfile, inertia: float) -> Trial:
     """One trial on the arm: the multi-priority controller (with observer) tracks x_r, which the
     impedance model (eq. (10)) makes from x_d and the F/T force; the face starts just touched."""
-    sim = ArmSim(build_arm_model(None), HOME)
+    sim = RealisticWristSim(build_arm_model(None), HOME)
     start = sim.tool_tip_pose().translation.copy()
     down = np.array((0.0, 0.0, -1.0))
     sim.environment = SpringDamperEnvironment(start, down, setup.environment_mass, setup.environment_damping, setup.environment_stiffness)

@@ -81,10 +81,16 @@ def test_a_saturated_or_absurd_sample_is_a_fault_not_a_number() -> None:
 
 def _arm_contact_runs():
     from interaction import Formulation
+    from interaction.impedance_learning import ImpedanceProfile
     from sims.rigs.hand_guiding import admittance_guidance
-    from sims.scenarios import arm
+    from sims.scenarios import arm, arm_redundancy
+
+    def learning_trial(duration: float):
+        setup = arm_redundancy.LearningSetup()
+        return arm_redundancy.press_trial(setup, ImpedanceProfile.constant(setup.initial_damping, setup.initial_stiffness, round(duration / ARM_PERIOD)), 1.0)
 
     return {
+        "arm-impedance-learning": learning_trial,
         "arm-compliance": lambda d: arm.compliance_contact(arm.COMPLIANCE_CASES[0], d),
         "arm-impedance": lambda d: arm.impedance_pulse(Formulation.TASK_DYNAMICS, d),
         "arm-admittance": lambda d: admittance_guidance(d),
