@@ -5,8 +5,8 @@ flat magnitude, −3 dB at the cutoff, DC gain 1; second-order sections keep it 
 low cutoffs where the transfer-function form is not (scipy's ``butter`` documentation). It is run
 sample by sample on six channels at once with each section's state, in the direct form II transposed
 that ``scipy.signal.sosfilt`` runs (y = b₀x + z₀, z₀ ← b₁x − a₁y + z₁, z₁ ← b₂x − a₂y), written out
-because one ``sosfilt`` call on a single sample costs ~40 µs of argument handling against ~5 µs for
-the recursion; started in the steady state of the first sample (``sosfilt_zi``) so that it does not
+because one ``sosfilt`` call on a single sample is mostly argument handling (51 µs per 6-D sample
+against 11 µs for the recursion written out, timed back to back on a loaded 2-core machine); started in the steady state of the first sample (``sosfilt_zi``) so that it does not
 ring at start-up.
 
 The deadband acts on the norms of force and torque, not per axis: f ↦ f · max(0, 1 − d_f / ‖f‖).
