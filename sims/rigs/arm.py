@@ -53,6 +53,13 @@ class TorqueLoop:
         return torque
 
 
+def tool_pose(position: np.ndarray) -> pin.SE3:
+    """T_world_tool of the arm at the joint position (Pinocchio, the controller's own model)."""
+    task = ArmTaskSpace(arm_model())
+    task.update(position, np.zeros_like(position))
+    return task.T_world_tool
+
+
 def log_arm_scene(scene: SceneRecording, sim: ArmSim, T_world_desired: pin.SE3, *, hand_force_world: np.ndarray | None = None) -> None:
     """One recorded tick of the arm's 3-D scene (:mod:`sims.plants.scene_recording`): its links and
     contacts, the tool tip's frame ("tool") and the desired one, the F/T reading at the tip and, where

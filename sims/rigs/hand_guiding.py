@@ -19,11 +19,12 @@ import pinocchio as pin
 from interaction import PoseReference
 from platforms.arm.controllers import ArmAdmittanceController, ServoReference
 from platforms.arm.model import HOME
-from sims.plants.arm import ArmSim, build_arm_model
+from sims.plants.arm import build_arm_model
 from sims.plants.scene_recording import SceneRecording
-from sims.rigs.arm import arm_model, log_arm_scene
+from sims.rigs.arm import arm_model, log_arm_scene, tool_pose
 from sims.rigs.hands import hand_guide
 from sims.rigs.tunings import ARM_ADMITTANCE_GAINS, ARM_PERIOD
+from sims.rigs.wrist_ft import RealisticWristSim
 from sims.tooling.identification import admittance_response, relative_error
 from sims.tooling.plots import Panel, save_figure
 
@@ -72,10 +73,11 @@ def guide(
     the arm, the tool and desired frames, the hand's force and the F/T reading at the tool tip, and
     the admittance model's prediction of the tool (a point and its path) beside the tool's own path.
     """
-    sim = ArmSim(build_arm_model(None), HOME)
+    sim = RealisticWristSim(build_arm_model(None), HOME)
     T_desired = sim.tool_tip_pose()
     sim.hand = hand_guide()
-    controller = ArmAdmittanceController(arm_model(), ARM_ADMITTANCE_GAINS, PoseReference(T_desired), HOME, period=period, actuation_delay=delay_ticks * period if predict else 0.0)
+    reference = PoseReference(tool_pose(HOME))  # the controller's own model, as the remote one builds it (the figures use MuJoCo's T_desired)
+    controller = ArmAdmittanceController(arm_model(), ARM_ADMITTANCE_GAINS, reference, HOME, period=period, actuation_delay=delay_ticks * period if predict else 0.0)
     in_flight = collections.deque([ServoReference(HOME, np.zeros_like(HOME), np.zeros_like(HOME))] * delay_ticks)  # the hold before the first is due
     scene = SceneRecording.of(recorder, sim.model, robot="base")
     steps = int(round(duration / period))

@@ -25,19 +25,11 @@ from interaction.errors import ConfigurationError
 from links.zenoh.controller import ControllerParams, MeasuredState, PlatformCommand
 from platforms.arm.controllers import ArmAdmittanceController, ArmTorqueController
 from platforms.arm.model import ArmState
-from platforms.arm.task_space import ArmTaskSpace
 from platforms.hexarotor.controllers import BodyState, HexWrenchController
-from sims.rigs.arm import arm_model
+from sims.rigs.arm import arm_model, tool_pose
 from sims.rigs.hexarotor import vehicle
 from sims.rigs.stiff_press import press_law, press_move
 from sims.rigs.tunings import ARM_ADMITTANCE_GAINS, ARM_IMPEDANCE_GAINS, ARM_SAFETY_LIMITS, HEX_IMPEDANCE_GAINS
-
-
-def tool_pose(position: np.ndarray) -> pin.SE3:
-    """T_world_tool of the arm at the joint position (Pinocchio, the controller's own model)."""
-    task = ArmTaskSpace(arm_model())
-    task.update(position, np.zeros_like(position))
-    return task.T_world_tool
 
 
 def _balanced(T_world_tool: pin.SE3, gains: ImpedanceGains, wrench_ext_tool: np.ndarray) -> PoseReference:
