@@ -20,14 +20,12 @@ and 1 kHz. With ``--stress N`` both run twice, quiet and with N CPU-bound backgr
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import socket
 import struct
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 
 import numpy as np
 
@@ -91,7 +89,7 @@ def one_way(transport: str, count: int = 5000, rate: float = 1000.0) -> dict[str
         assert child.stdout.readline().strip() == "ready"
         if transport == "udp":
             sender = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-            send = lambda data: sender.sendto(data, ("127.0.0.1", port))  # noqa: E731
+            send = lambda data: sender.sendto(data, ("127.0.0.1", port))
         else:
             import zenoh
 
@@ -135,18 +133,6 @@ def closed_loop(rate: float, seconds: float) -> dict[str, float]:
     }
 
 
-@contextlib.contextmanager
-def cpu_stress(processes: int) -> Iterator[None]:
-    """``processes`` busy-looping children for the duration of the block, then killed."""
-    children = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(processes)]
-    try:
-        yield
-    finally:
-        for child in children:
-            child.kill()
-            child.wait()
-
-
 def admittance_ratios() -> dict[str, float]:
     """``interact run arm-zenoh-admittance``'s rmse ratios against the in-process runs, and its late ticks."""
     from sims.tooling.processes import interact_command
@@ -163,7 +149,7 @@ def main() -> None:
     parser.add_argument("--count", type=int, default=5000)
     parser.add_argument("--skip-loop", action="store_true")
     parser.add_argument("--skip-one-way", action="store_true")
-    parser.add_argument("--stress", type=int, default=0, choices=range(0, 33), metavar="N", help="also run the loops with N (0-32) CPU-bound background processes")
+    parser.add_argument("--stress", type=int, default=0, choices=range(33), metavar="N", help="also run the loops with N (0-32) CPU-bound background processes")
     args = parser.parse_args()
     if args.child:
         subscriber(args.child[0], int(args.child[1]), int(args.child[2]))
@@ -175,6 +161,8 @@ def main() -> None:
             print(f"  {transport:<18} p50 {result['p50_us']:7.1f}  p99 {result['p99_us']:7.1f}  max {result['max_us']:8.1f}")
     if args.skip_loop:
         return
+    from sims.tooling.processes import cpu_stress
+
     for stress in (0, args.stress) if args.stress else (0,):
         with cpu_stress(stress):
             condition = f"{stress} CPU-bound background processes" if stress else "quiet"

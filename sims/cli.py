@@ -89,6 +89,35 @@ def demo(plots: str | None) -> None:
     sys.exit(1 if failed else 0)
 
 
+def _sched_fifo_option(what: str, *, default: int | None, default_note: str = ""):
+    """``--sched-fifo PRIORITY``: ``what`` runs under SCHED_FIFO (0: ordinary scheduling)."""
+    return click.option(
+        "--sched-fifo",
+        type=click.IntRange(0, 99),
+        default=default,
+        show_default=default is not None,
+        help=f"Run {what} under SCHED_FIFO at this priority where the host permits it (Linux, CAP_SYS_NICE; else a warning and ordinary scheduling); 0: ordinary scheduling{default_note}.",
+    )
+
+
+DEFAULT_FIFO_PRIORITY = 50
+"""The SCHED_FIFO priority the loops of ``interact vehicle`` and the Zenoh commands take by default where the host permits it."""
+
+_CPUS_OPTION = click.option("--cpus", type=CpuList(), default=None, help="Pin the process to these CPUs (comma-separated, e.g. 1 or 0,1).")
+
+
+def _schedule(sched_fifo: int, cpus: frozenset[int] | None) -> str:
+    """Apply ``--sched-fifo`` and ``--cpus`` to this process (:func:`links.realtime.apply_scheduling`),
+    one warning line for each request the host refuses; returns the scheduling in effect, in words."""
+    from links.realtime import apply_scheduling, current_scheduling
+
+    scheduling = apply_scheduling(sched_fifo or None, cpus) if sched_fifo or cpus is not None else current_scheduling()
+    for refusal in scheduling.refused:
+        click.echo(f"warning: {refusal}", err=True)
+    policy = "ordinary scheduling" if scheduling.fifo_priority is None else f"SCHED_FIFO {scheduling.fifo_priority}"
+    return f"{policy} on CPUs {','.join(map(str, sorted(scheduling.cpus)))}"
+
+
 @main.command("vehicle")
 @click.option("--mavlink", "address", type=MavlinkAddress(), default="udpin:127.0.0.1:14540", show_default=True, help="pymavlink connection string to serve on (loopback by default).")
 @click.option("--lockstep", is_flag=True, help="Step the simulation once per received setpoint (deterministic, faster than real time).")
@@ -99,7 +128,9 @@ def demo(plots: str | None) -> None:
 @click.option("--spin", is_flag=True, help="Poll the socket instead of sleeping (lowest latency, one core busy).")
 @click.option("--max-peers", type=click.IntRange(min=1), default=None, help="udpin: serve at most this many peers at once (1: the first only; default 4); others are dropped and counted.")
 @click.option("--peer-timeout", type=FiniteFloat(min=0.0, min_open=True), default=None, help="udpin: forget a peer silent this many seconds (default 10).")
-def vehicle_command(address: str, lockstep: bool, scene: str, signing_key: str | None, max_wall_time: float | None, max_sim_time: float | None, spin: bool, max_peers: int | None, peer_timeout: float | None) -> None:
+@_sched_fifo_option("the vehicle's loop", default=None, default_note=f"; default {DEFAULT_FIFO_PRIORITY}, 0 with --spin (a busy poll under SCHED_FIFO would hold its core against every other process)")
+@_CPUS_OPTION
+def vehicle_command(address: str, lockstep: bool, scene: str, signing_key: str | None, max_wall_time: float | None, max_sim_time: float | None, spin: bool, max_peers: int | None, peer_timeout: float | None, sched_fifo: int | None, cpus: frozenset[int] | None) -> None:
     """Serve the MuJoCo hexarotor as a PX4-like vehicle over MAVLink (see sims.vehicle.stand_in)."""
     import math
 
@@ -112,8 +143,11 @@ def vehicle_command(address: str, lockstep: bool, scene: str, signing_key: str |
         raise click.UsageError("--signing-key must be hex digits") from None
     if key is not None and len(key) != 32:
         raise click.UsageError(f"--signing-key must be 32 bytes (64 hex digits), got {len(key)} bytes")
+    if spin and sched_fifo:
+        raise click.UsageError("--spin busy-polls: under SCHED_FIFO it would hold its core against every other process; use --sched-fifo 0 with it")
+    scheduling = _schedule((0 if spin else DEFAULT_FIFO_PRIORITY) if sched_fifo is None else sched_fifo, cpus)
     vehicle = StandInVehicle(address, lockstep=lockstep, scene=scene, signing_key=key, peers=PeerPolicy(max_peers or DEFAULT_PEERS.max_peers, peer_timeout or DEFAULT_PEERS.timeout))
-    click.echo(f"vehicle: MAV_TYPE_HEXAROTOR (PX4-like) on {address}, {'lockstep' if lockstep else 'real time'}, scene {scene}", err=True)
+    click.echo(f"vehicle: MAV_TYPE_HEXAROTOR (PX4-like) on {address}, {'lockstep' if lockstep else 'real time'}, scene {scene}, {scheduling}", err=True)
     try:
         vehicle.run(max_sim_time=max_sim_time or math.inf, max_wall_time=max_wall_time or math.inf, spin=spin)
     except KeyboardInterrupt:
@@ -217,14 +251,8 @@ def _zenoh_options(default_endpoint_role: str, default_robot: str = "arm"):
                 click.option("--user", default=None, help="Zenoh user/password authentication: user name."),
                 click.option("--password", default=None, help="Zenoh user/password authentication: password."),
                 click.option("--low-latency", is_flag=True, help="Zenoh's low-latency transport, QoS off (both sides must agree)."),
-                click.option(
-                    "--sched-fifo",
-                    type=click.IntRange(0, 99),
-                    default=50,
-                    show_default=True,
-                    help="Run the loop and the Zenoh session's threads under SCHED_FIFO at this priority where the host permits it (Linux, CAP_SYS_NICE; else a warning and ordinary scheduling); 0: ordinary scheduling.",
-                ),
-                click.option("--cpus", type=CpuList(), default=None, help="Pin the process to these CPUs (comma-separated, e.g. 1 or 0,1)."),
+                _sched_fifo_option("the loop and the Zenoh session's threads", default=DEFAULT_FIFO_PRIORITY),
+                _CPUS_OPTION,
                 click.option("--namespace", default="interaction", show_default=True, help="First chunk of every key expression."),
                 click.option("--robot", default=default_robot, show_default=True, help="Robot name in the key expressions."),
             ]
@@ -247,11 +275,7 @@ def _link(default_endpoint_role: str, config_file, mode, listen, connect, user, 
         # learn of it by gossip (a monitor querying its params) can reach it: peers do not route.
         listen, connect = (default, ()) if default_endpoint_role == "listen" else (("tcp/127.0.0.1:0",), default)
     options = SessionOptions(mode=mode, listen=tuple(listen), connect=tuple(connect), config_file=config_file, user=user, password=password, low_latency=low_latency)
-    if sched_fifo or cpus is not None:  # before the session: its threads inherit the policy
-        from links.realtime import apply_scheduling
-
-        for refusal in apply_scheduling(sched_fifo or None, cpus).refused:
-            click.echo(f"warning: {refusal}", err=True)
+    _schedule(sched_fifo, cpus)  # before the session: its threads inherit the policy
     try:
         return LinkEndpoint(options, RobotKeys(namespace, robot))
     except ConfigurationError as error:

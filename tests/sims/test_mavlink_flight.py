@@ -13,6 +13,7 @@ from sims.rigs.offboard import take_off_into_offboard, vehicle_process
 from sims.rigs.wall_mission import WALL_FORCE, wall_mission
 from sims.scenarios import RunOptions, get
 from sims.tooling.ports import free_port
+from sims.tooling.processes import read
 
 pytestmark = [pytest.mark.slow, pytest.mark.process, pytest.mark.network]
 
@@ -25,10 +26,12 @@ def test_hex_mavlink_wall_flight_test() -> None:
 
 def test_controller_lost_during_contact_the_vehicle_backs_off_holds_and_lands() -> None:
     port = free_port()
-    with vehicle_process(port, scene="wall", lockstep=True, max_wall_time=120.0):
+    with vehicle_process(port, scene="wall", lockstep=True, max_wall_time=120.0) as process:
         client = OffboardClient(f"udpout:127.0.0.1:{port}")
         try:
             client.connect(timeout=20.0)
+            banner = read(process.log)  # the vehicle's loop runs under SCHED_FIFO 50 by default, or says why not
+            assert "SCHED_FIFO 50 on CPUs" in banner or "warning: SCHED_FIFO 50 refused" in banner, banner
             assert client.set_parameter("IC_FS_HOLD_T", 1.0) == 1.0
             craft = take_off_into_offboard(client)
             figures = wall_mission(craft, stop_after_contact=2.0)
