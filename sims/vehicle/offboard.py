@@ -5,7 +5,7 @@ message type, each checking what it reads (MAVLink NED/FRD in, the package's ENU
   whole x/y/z groups only, no forces;
 * SET_ATTITUDE_TARGET with ``thrust_body`` (3-D, −1..1) or a collective ``thrust`` (PX4's
   ``fill_thrust``: along body −z FRD), normalised as PX4's allocation normalises them
-  (:func:`normalised_thrust_scale`);
+  (:func:`links.mavlink.px4.thrust_body_scale`);
 * BODY_WRENCH_SETPOINT (project dialect), within IC_WRENCH_F / IC_WRENCH_T;
 * SET_ACTUATOR_CONTROL_TARGET, group 0, each rotor 0..1 of its maximum thrust.
 
@@ -33,7 +33,7 @@ class SetpointDecoder:
     Args:
         thrust_max: each rotor's maximum thrust [N].
         thrust_scale: force per unit of normalised thrust along body x, y, z [N]
-            (:func:`normalised_thrust_scale`).
+            (:func:`links.mavlink.px4.thrust_body_scale`).
         parameters: the vehicle's parameters (the setpoint limits, read at each message).
         current_yaw: the vehicle's yaw now, world ENU [rad] (for targets that leave yaw unset).
     """
@@ -111,23 +111,6 @@ class SetpointDecoder:
         if m.group_mlx != 0 or np.any(controls[:count] < 0.0) or np.any(controls[:count] > 1.0):
             raise ConfigurationError("rotor controls must be group 0, 0..1")
         return RotorThrusts(controls[:count] * self.thrust_max)
-
-
-def normalised_thrust_scale(allocation_com: np.ndarray, thrust_max: np.ndarray) -> np.ndarray:
-    """Force per unit of PX4's normalised thrust along each body axis [N] (the same in FLU and FRD).
-
-    PX4's pseudo-inverse allocation (control_allocator/ControlAllocation/ControlAllocationPseudoInverse.cpp)
-    divides each thrust column of the mix M = B⁺ (B: the effectiveness, per unit rotor command,
-    about the centre of mass) by the mean of its absolute entries s_a, so a normalised thrust t
-    along axis a commands the force t / s_a: 1 along z is every rotor at full thrust for an
-    upright symmetric multirotor (Σ n_z f_max), and the tilted rotors' lateral force has a scale of its own.
-
-    Args:
-        allocation_com: body wrench (f, τ) about the centre of mass per newton of each rotor, 6 × n.
-        thrust_max: each rotor's maximum thrust [N].
-    """
-    mix = np.linalg.pinv(allocation_com * thrust_max)
-    return 1.0 / np.mean(np.abs(mix[:, :3]), axis=0)
 
 
 def _finite_vector(name: str, values) -> np.ndarray:

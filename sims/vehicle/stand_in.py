@@ -16,7 +16,7 @@ What it implements (PX4 behaviour where PX4 has one):
   measured contact force if the tool touches something, hold for IC_FS_HOLD_T, then land.
   Setpoints: SET_POSITION_TARGET_LOCAL_NED (position/velocity/acceleration + yaw),
   SET_ATTITUDE_TARGET with ``thrust_body`` (bit 32) or collective ``thrust``, normalised as PX4's
-  allocation normalises them (:func:`sims.vehicle.offboard.normalised_thrust_scale`),
+  allocation normalises them (:func:`links.mavlink.px4.thrust_body_scale`, as PX4's allocator: each thrust column of its mix over the mean of its non-zero entries),
   BODY_WRENCH_SETPOINT (the project dialect; allocated onboard), SET_ACTUATOR_CONTROL_TARGET
   (group 0, rotors 1–6 as 0..1 of their maximum thrust). A setpoint with a NaN or out-of-range
   value in a field it uses, or beyond the limits a user sets by PARAM_SET (geofence, speeds,
@@ -73,7 +73,7 @@ from sims.plants.hexarotor import VehicleState, vehicle_on_ground
 from sims.plants.hexarotor_sensors import HOME, HexSensors
 from sims.rigs.probe_ft import probe_sim_on_ground
 from sims.rigs.tunings import HEX_PERIOD
-from sims.vehicle.offboard import SetpointDecoder, normalised_thrust_scale
+from sims.vehicle.offboard import SetpointDecoder
 from sims.vehicle.params import Parameters
 from sims.vehicle.rules import SELECTABLE_MODES, Mode, Px4Rules, Sample, Severity
 from sims.vehicle.setpoints import AttitudeThrust, BodyWrench, PositionTarget, RotorThrusts, Setpoint
@@ -177,7 +177,7 @@ class StandInVehicle:
         self.rules = Px4Rules(self.parameters, period=HEX_PERIOD, T_world_body=self.sim.T_world_body)
         com = self.model.body.com_body
         allocation_com = self.model.allocation - np.vstack((np.zeros((3, self.model.rotor_count)), np.cross(com, self.model.allocation[:3].T).T))  # τ about the CoM = τ_origin − c × f
-        self.setpoints = SetpointDecoder(self.model.thrust_max, self.parameters, lambda: yaw_of(self.sim.T_world_body.rotation), thrust_scale=normalised_thrust_scale(allocation_com, self.model.thrust_max))
+        self.setpoints = SetpointDecoder(self.model.thrust_max, self.parameters, lambda: yaw_of(self.sim.T_world_body.rotation), thrust_scale=px4.thrust_body_scale(allocation_com, self.model.thrust_max))
         self.telemetry = Telemetry(self.link, self._snapshot, period=HEX_PERIOD)
         self._saturated = False
         self._allocation_failing = False
