@@ -12,10 +12,10 @@ from pathlib import Path
 import click
 
 from sims import scenarios as registry
-from sims.tooling.arguments import FiniteFloat, MavlinkAddress, OutputFile, ZenohLocator
+from sims.tooling.arguments import FiniteFloat, MavlinkAddress, OutputFile, RerunTarget, RerunViewerAddress, ZenohLocator
 from sims.tooling.plots import series_figure
 from sims.tooling.progress import SILENT, Progress
-from sims.tooling.recording import Recorder
+from sims.tooling.recording import DEFAULT_VIEWER_URL, LiveViewer, Recorder, display_missing
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -37,15 +37,22 @@ def list_scenarios() -> None:
 @click.option("--duration", type=FiniteFloat(min=0.0, min_open=True), default=None, help="Simulated seconds (the scenario's own default if omitted).")
 @click.option("--record", "record", type=OutputFile(".rrd"), default=None, help="Write a rerun recording (.rrd) of the run (its folder must exist).")
 @click.option("--plot", "plot", type=OutputFile(".png"), default=None, help="Write the scenario's figure (.png): its own, or its recorded series against time (its folder must exist).")
+@click.option("--spawn", is_flag=True, help="Start a rerun viewer and stream the run's scene and series to it as it goes (needs a display).")
+@click.option(
+    "--connect", "connect", type=RerunViewerAddress(), is_flag=False, flag_value=DEFAULT_VIEWER_URL, default=None,
+    help=f"Stream the run to a running rerun viewer: PORT, HOST:PORT or rerun+http://HOST:PORT/proxy (alone: {DEFAULT_VIEWER_URL}).",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object instead of the table.")
-def run(name: str, duration: float | None, record: str | None, plot: str | None, as_json: bool) -> None:
+def run(name: str, duration: float | None, record: str | None, plot: str | None, spawn: bool, connect: str | None, as_json: bool) -> None:
     """Run scenario NAME headless and report its metrics."""
+    viewer = _live_viewer(spawn, connect)
     try:
         scenario = registry.get(name)
     except KeyError as error:
         raise click.UsageError(str(error.args[0])) from None
     progress = SILENT if as_json else Progress()
-    options = registry.RunOptions(duration=duration, recorder=Recorder(record, collect=plot is not None), progress=progress, plot=Path(plot) if plot else None)
+    recorder = Recorder(record, collect=plot is not None, viewer=viewer)
+    options = registry.RunOptions(duration=duration, recorder=recorder, progress=progress, plot=Path(plot) if plot else None)
     report, figure = _run_with_figure(scenario, options)
     if as_json:
         click.echo(json.dumps(report.to_json()))
@@ -53,9 +60,36 @@ def run(name: str, duration: float | None, record: str | None, plot: str | None,
         click.echo(report.render())
         if record:
             click.echo(f"recording: {record} (open with `rerun {record}`)")
+        if viewer:
+            click.echo(f"streamed to the rerun viewer at {viewer.url}")
         if plot:
             click.echo(f"figure: {figure}" if figure else f"figure: none ({name} recorded no series)")
+    if recorder.live_error:
+        click.echo(f"interact run: the stream to the rerun viewer ended early: {recorder.live_error}", err=True)
     sys.exit(0 if report.passed else 1)
+
+
+def _live_viewer(spawn: bool, url: str | None) -> LiveViewer | None:
+    """The viewer ``--spawn`` / ``--connect`` name, checked before the run: a missing display or a
+    viewer not listening is one line on stderr and exit 2."""
+    if spawn and url:
+        _refuse("--spawn and --connect exclude each other (--spawn starts its own viewer)")
+    if spawn:
+        missing = display_missing()
+        if missing:
+            _refuse(f"--spawn needs a display to open rerun's viewer: {missing}; use --connect ADDR to stream to a viewer elsewhere, or --record FILE.rrd")
+        return LiveViewer(spawn=True)
+    if url is None:
+        return None
+    viewer = LiveViewer(url)
+    if not viewer.listening():
+        _refuse(f"no rerun viewer listens at {url} (start one with `rerun`, or `rerun --serve-grpc` to relay)")
+    return viewer
+
+
+def _refuse(reason: str) -> None:
+    click.echo(f"interact: {reason}", err=True)
+    sys.exit(2)
 
 
 def _run_with_figure(scenario: registry.Scenario, options: registry.RunOptions):
@@ -89,6 +123,36 @@ def demo(plots: str | None) -> None:
     sys.exit(1 if failed else 0)
 
 
+_RERUN = click.option(
+    "--rerun", "rerun_targets", multiple=True, type=RerunTarget(),
+    help="Draw the 3-D scene at 50 Hz into FILE.rrd (written as it goes) and/or stream it to a rerun viewer at PORT, HOST:PORT or rerun+http://HOST:PORT/proxy (repeatable: one of each).",
+)
+
+
+def _rerun_recorder(targets: tuple[str, ...], application_id: str) -> Recorder | None:
+    """The recorder ``--rerun`` asks for (None: no --rerun): at most one file and one viewer, the viewer listening now."""
+    files = [target for target in targets if target.endswith(".rrd")]
+    urls = [target for target in targets if not target.endswith(".rrd")]
+    if len(files) > 1 or len(urls) > 1:
+        _refuse(f"--rerun takes at most one .rrd file and one viewer, got {', '.join(targets)}")
+    if not targets:
+        return None
+    viewer = LiveViewer(urls[0]) if urls else None
+    if viewer is not None and not viewer.listening():
+        _refuse(f"no rerun viewer listens at {viewer.url} (start one with `rerun`, or `rerun --serve-grpc` to relay)")
+    return Recorder(files[0] if files else None, application_id, viewer=viewer, incremental=True)
+
+
+def _end_recording(recorder: Recorder | None) -> None:
+    """Save what ``--rerun`` recorded and say where it went (and whether the viewer's stream ended early)."""
+    if recorder is None:
+        return
+    recorder.save()
+    where = [f"{recorder.path} (open with `rerun {recorder.path}`)"] if recorder.path else []
+    where += [f"the viewer at {recorder.viewer.url}"] if recorder.viewer else []
+    click.echo(f"rerun: the scene went to {' and '.join(where)}" + (f"; the stream ended early: {recorder.live_error}" if recorder.live_error else ""), err=True)
+
+
 @main.command("vehicle")
 @click.option("--mavlink", "address", type=MavlinkAddress(), default="udpin:127.0.0.1:14540", show_default=True, help="pymavlink connection string to serve on (loopback by default).")
 @click.option("--lockstep", is_flag=True, help="Step the simulation once per received setpoint (deterministic, faster than real time).")
@@ -99,7 +163,10 @@ def demo(plots: str | None) -> None:
 @click.option("--spin", is_flag=True, help="Poll the socket instead of sleeping (lowest latency, one core busy).")
 @click.option("--max-peers", type=click.IntRange(min=1), default=None, help="udpin: serve at most this many peers at once (1: the first only; default 4); others are dropped and counted.")
 @click.option("--peer-timeout", type=FiniteFloat(min=0.0, min_open=True), default=None, help="udpin: forget a peer silent this many seconds (default 10).")
-def vehicle_command(address: str, lockstep: bool, scene: str, signing_key: str | None, max_wall_time: float | None, max_sim_time: float | None, spin: bool, max_peers: int | None, peer_timeout: float | None) -> None:
+@_RERUN
+def vehicle_command(
+    address: str, lockstep: bool, scene: str, signing_key: str | None, max_wall_time: float | None, max_sim_time: float | None, spin: bool, max_peers: int | None, peer_timeout: float | None, rerun_targets
+) -> None:
     """Serve the MuJoCo hexarotor as a PX4-like vehicle over MAVLink (see sims.vehicle.stand_in)."""
     import math
 
@@ -112,7 +179,8 @@ def vehicle_command(address: str, lockstep: bool, scene: str, signing_key: str |
         raise click.UsageError("--signing-key must be hex digits") from None
     if key is not None and len(key) != 32:
         raise click.UsageError(f"--signing-key must be 32 bytes (64 hex digits), got {len(key)} bytes")
-    vehicle = StandInVehicle(address, lockstep=lockstep, scene=scene, signing_key=key, peers=PeerPolicy(max_peers or DEFAULT_PEERS.max_peers, peer_timeout or DEFAULT_PEERS.timeout))
+    recorder = _rerun_recorder(rerun_targets, "interact-vehicle")
+    vehicle = StandInVehicle(address, lockstep=lockstep, scene=scene, signing_key=key, peers=PeerPolicy(max_peers or DEFAULT_PEERS.max_peers, peer_timeout or DEFAULT_PEERS.timeout), recorder=recorder)
     click.echo(f"vehicle: MAV_TYPE_HEXAROTOR (PX4-like) on {address}, {'lockstep' if lockstep else 'real time'}, scene {scene}", err=True)
     try:
         vehicle.run(max_sim_time=max_sim_time or math.inf, max_wall_time=max_wall_time or math.inf, spin=spin)
@@ -120,6 +188,7 @@ def vehicle_command(address: str, lockstep: bool, scene: str, signing_key: str |
         pass
     finally:
         vehicle.close()
+        _end_recording(recorder)
 
 
 def _serve(bridge, listening: str, max_wall_time: float | None) -> None:
@@ -253,8 +322,9 @@ def _link(default_endpoint_role: str, config_file, mode, listen, connect, user, 
 @_OWNER_GRACE
 @click.option("--ros2-domain", type=click.IntRange(0, 232), default=None, help="Mirror joint states, the F/T wrench and the tool pose and twist as ROS 2 CDR on rmw_zenoh's keys for this domain.")
 @click.option("--trace", type=OutputFile(".npz"), default=None, help="Write time, tool position, hand force, torque and mode per tick to this .npz.")
+@_RERUN
 def arm_server_command(
-    rate, torque_deadline, servo_deadline, torque_rate_limit, servo_speed_limit, servo_accel_limit, hand, wait_for_controller, duration, max_wall_time, owner_grace, ros2_domain, trace, **link
+    rate, torque_deadline, servo_deadline, torque_rate_limit, servo_speed_limit, servo_accel_limit, hand, wait_for_controller, duration, max_wall_time, owner_grace, ros2_domain, trace, rerun_targets, **link
 ) -> None:
     """Serve the MuJoCo arm (torque and servo interfaces, limits, deadline watchdog, one owner) over Zenoh (see sims.servers.arm_plant)."""
     import numpy as np
@@ -264,6 +334,7 @@ def arm_server_command(
     from sims.rigs.hands import hand_guide, hand_push
     from sims.servers.arm_plant import ArmDeadlines, ArmLimits, ArmPlant
 
+    recorder = _rerun_recorder(rerun_targets, "interact-arm-server")  # checked before the link opens
     endpoint = _link("listen", **link)
     sim = ArmSim(build_arm_model(None), HOME)
     if hand == "guide":
@@ -271,7 +342,8 @@ def arm_server_command(
     elif hand == "push":
         sim.hand = hand_push(np.array((0.0, 15.0, 0.0)))
     limits = _given(ArmLimits(), torque_rate=torque_rate_limit, servo_speed=servo_speed_limit, servo_accel=servo_accel_limit)
-    _serve_plant(ArmPlant(sim, ArmDeadlines(torque_deadline, servo_deadline), limits), endpoint, rate, ros2_domain, duration, max_wall_time, wait_for_controller, trace, owner_grace)
+    scene = _plant_scene(recorder, sim.model, "base", rate)
+    _serve_plant(ArmPlant(sim, ArmDeadlines(torque_deadline, servo_deadline), limits), endpoint, rate, ros2_domain, duration, max_wall_time, wait_for_controller, trace, owner_grace, scene)
 
 
 def _given(limits, **values):
@@ -281,12 +353,19 @@ def _given(limits, **values):
     return dataclasses.replace(limits, **{name: value for name, value in values.items() if value is not None})
 
 
-def _serve_plant(plant, endpoint, rate, ros2_domain, duration, max_wall_time, wait_for_controller, trace, owner_grace) -> None:
+def _plant_scene(recorder: Recorder | None, model, robot: str, rate: float):
+    """The 3-D scene a plant server draws for ``--rerun`` (None: none), every n-th of its ticks at ``rate`` [Hz]."""
+    from sims.plants.scene_recording import SceneRecording, decimation
+
+    return SceneRecording.of(recorder, model, robot=robot, rate_hz=rate / decimation(rate))
+
+
+def _serve_plant(plant, endpoint, rate, ros2_domain, duration, max_wall_time, wait_for_controller, trace, owner_grace, scene) -> None:
     import math
 
     from sims.servers.plant_server import PlantServer
 
-    server = PlantServer(plant, endpoint, rate_hz=rate, ros2_domain=ros2_domain, owner_grace=owner_grace)
+    server = PlantServer(plant, endpoint, rate_hz=rate, ros2_domain=ros2_domain, owner_grace=owner_grace, scene=scene)
     click.echo(f"{plant.platform}: {endpoint.keys.namespace}/{endpoint.keys.robot}/* at {rate:g} Hz, listening on {endpoint.options.listen or 'the config file'}", err=True)
     try:
         status = server.run(duration=duration or math.inf, max_wall_time=max_wall_time or math.inf, wait_for_controller=wait_for_controller)
@@ -299,6 +378,7 @@ def _serve_plant(plant, endpoint, rate, ros2_domain, duration, max_wall_time, wa
         if trace:
             server.save_trace(trace)
         server.close()
+        _end_recording(None if scene is None else scene.recorder)
 
 
 @main.command("hex-server")
@@ -316,20 +396,24 @@ def _serve_plant(plant, endpoint, rate, ros2_domain, duration, max_wall_time, wa
 @_OWNER_GRACE
 @click.option("--ros2-domain", type=click.IntRange(0, 232), default=None, help="Mirror the probe's wrench, pose and twist as ROS 2 CDR on rmw_zenoh's keys for this domain.")
 @click.option("--trace", type=OutputFile(".npz"), default=None, help="Write time, body pose, probe force and mode per tick to this .npz.")
+@_RERUN
 def hex_server_command(
-    wrench_deadline, setpoint_deadline, geofence_radius, geofence_height, max_horizontal_speed, max_vertical_speed, max_accel, wait_for_controller, duration, max_wall_time, owner_grace, ros2_domain, trace, **link
+    wrench_deadline, setpoint_deadline, geofence_radius, geofence_height, max_horizontal_speed, max_vertical_speed, max_accel, wait_for_controller, duration, max_wall_time, owner_grace, ros2_domain, trace,
+    rerun_targets, **link,
 ) -> None:
     """Serve the MuJoCo hexarotor in hover (body-wrench and setpoint commands, limits, deadline watchdog, one owner) over Zenoh at 500 Hz (see sims.servers.hex_plant)."""
     from sims.rigs.hexarotor import new_sim
     from sims.rigs.tunings import HEX_PERIOD
     from sims.servers.hex_plant import HexDeadlines, HexLimits, HexPlant
 
+    recorder = _rerun_recorder(rerun_targets, "interact-hex-server")  # checked before the link opens
     endpoint = _link("listen", **link)
     limits = _given(
         HexLimits(), geofence_radius=geofence_radius, geofence_height=geofence_height, horizontal_speed=max_horizontal_speed, vertical_speed=max_vertical_speed, accel=max_accel
     )
     plant = HexPlant(new_sim(), HexDeadlines(wrench_deadline, setpoint_deadline), limits)
-    _serve_plant(plant, endpoint, 1.0 / HEX_PERIOD, ros2_domain, duration, max_wall_time, wait_for_controller, trace, owner_grace)
+    scene = _plant_scene(recorder, plant.sim.model, "airframe", 1.0 / HEX_PERIOD)
+    _serve_plant(plant, endpoint, 1.0 / HEX_PERIOD, ros2_domain, duration, max_wall_time, wait_for_controller, trace, owner_grace, scene)
 
 
 @main.command("controller")

@@ -10,22 +10,30 @@ The entity tree, under ``/world`` (world frame, z up, metres):
   environment's push on the robot; the force on MuJoCo's geom2 for contacts the robot is not in).
 - ``actuators``: one arrow per site-transmission actuator (a rotor): its force along the site's
   axis at the site.
+- ``joint_torques``: one arrow per actuated hinge joint (the arm's motors): the actuators' torque
+  on it (``qfrc_actuator``) along the joint's axis at the joint (right-hand rule: a positive torque
+  points along the axis).
 - ``forces/<name>``: forces the caller names (a hand's push, the F/T sensor's reading, a
-  commanded wrench's force), at their point of application.
+  commanded wrench's force), at their point of application; ``torques/<name>``: torques the caller
+  names (a commanded wrench's torque), as arrows along their axis.
 - ``frames/<name>``: T_world_frame of a frame the caller names (tool, desired), drawn as axes
   ``AXIS_LENGTH`` long; ``points/<name>``: a moving point (a model's prediction); ``paths/<name>``:
   the whole path each named frame's or point's origin took, as one line strip.
 
 Every force arrow is ``force_scale`` metres long per newton (``FORCE_SCALE`` = 0.01 m/N: 10 N is
-a 10 cm arrow), stated in the static ``legend`` text. Poses, contacts and forces are recorded at
-``rate_hz`` (``SCENE_RATE_HZ`` = 50 Hz of simulated time): callers log on the ticks :meth:`SceneRecording.due`
-accepts, whose times are whole multiples of ``1 / rate_hz``. The first recorded tick sets where the
+a 10 cm arrow), every torque arrow ``torque_scale`` metres per N·m (``TORQUE_SCALE`` = 0.005 m/(N·m):
+the 21 N·m that holds the arm's shoulder and elbow against gravity at home is an 11 cm arrow), both stated in the static ``legend``
+text. Poses, contacts and forces are recorded at ``rate_hz`` (``SCENE_RATE_HZ`` = 50 Hz of simulated
+time): scenarios log on the ticks :meth:`SceneRecording.due` accepts, whose times are whole multiples
+of ``1 / rate_hz``; a loop that runs for hours (a server) counts its ticks instead (:func:`decimation`),
+since its accumulated simulated time drifts off those multiples. The first recorded tick sets where the
 3-D view's camera starts: ``EYE_OFFSET`` from the centre of the robot's bodies, looking at it.
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 
 import mujoco
 import numpy as np
@@ -39,6 +47,8 @@ SCENE_RATE_HZ = 50.0
 """Recorded poses, contacts and forces per second of simulated time."""
 FORCE_SCALE = 0.01
 """Arrow length per newton [m/N]."""
+TORQUE_SCALE = 0.005
+"""Arrow length per newton-metre [m/(N·m)]."""
 EYE_OFFSET = np.array((-1.2, -1.8, 0.8))
 """Where the 3-D view's camera starts, from the robot's bodies' centre at the first recorded tick [m]
 (from −x, −y and above: the walls and boards of the scenes face −x or +z)."""
@@ -54,6 +64,14 @@ _COLORS = ((230, 60, 50), (40, 120, 230), (240, 170, 20), (50, 170, 80), (160, 8
 
 def _xyzw(wxyz: np.ndarray) -> np.ndarray:
     return np.array((wxyz[1], wxyz[2], wxyz[3], wxyz[0]))
+
+
+def decimation(tick_rate_hz: float, rate_hz: float = SCENE_RATE_HZ) -> int:
+    """n ≥ 1 such that recording every n-th tick of a loop at ``tick_rate_hz`` comes nearest ``rate_hz``
+    (the scene's rate is then ``tick_rate_hz / n``)."""
+    if not (math.isfinite(tick_rate_hz) and tick_rate_hz > 0 and math.isfinite(rate_hz) and rate_hz > 0):
+        raise ValueError(f"rates must be finite and positive, got tick rate {tick_rate_hz!r} Hz and scene rate {rate_hz!r} Hz")
+    return max(1, round(tick_rate_hz / rate_hz))
 
 
 def shape(model: mujoco.MjModel, kind: int, size: np.ndarray, rgba: np.ndarray, mesh: int = -1):
@@ -92,25 +110,34 @@ class SceneRecording:
             the force on its geoms.
         rate_hz: recorded ticks per simulated second.
         force_scale: arrow length per newton [m/N].
+        torque_scale: arrow length per newton-metre [m/(N·m)].
     """
 
-    def __init__(self, recorder: Recorder, model: mujoco.MjModel, *, robot: str, rate_hz: float = SCENE_RATE_HZ, force_scale: float = FORCE_SCALE) -> None:
+    def __init__(
+        self, recorder: Recorder, model: mujoco.MjModel, *, robot: str, rate_hz: float = SCENE_RATE_HZ, force_scale: float = FORCE_SCALE, torque_scale: float = TORQUE_SCALE
+    ) -> None:
+        for name, value in (("rate_hz", rate_hz), ("force_scale", force_scale), ("torque_scale", torque_scale)):
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and positive, got {value!r}")
         self.recorder = recorder
         self.model = model
         self.rate_hz = float(rate_hz)
         self.force_scale = float(force_scale)
+        self.torque_scale = float(torque_scale)
         self._robot_root = model.body(robot).id
         self._named: set[str] = set()
         self._colors = itertools.cycle(_COLORS)
         self._site_actuators = [i for i in range(model.nu) if model.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_SITE]
+        driven = dict.fromkeys(int(model.actuator_trnid[i, 0]) for i in range(model.nu) if model.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT)
+        self._actuated_hinges = np.array([j for j in driven if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE], dtype=int)
         self._robot_bodies = [b for b in range(1, model.nbody) if model.body_rootid[b] == self._robot_root]
         self._eye_set = False
         self._log_geometry()
 
     @classmethod
     def of(cls, recorder: Recorder | None, model: mujoco.MjModel, **options) -> SceneRecording | None:
-        """The scene recording of ``model``, or None when ``recorder`` writes no file."""
-        return cls(recorder, model, **options) if recorder is not None and recorder.writes_file else None
+        """The scene recording of ``model``, or None when ``recorder`` records no scene (no file, no viewer)."""
+        return cls(recorder, model, **options) if recorder is not None and recorder.records_scene else None
 
     def body_entity(self, body: int) -> str:
         return f"{SCENE_ROOT}/bodies/{self.model.body(body).name or f'body{body}'}"
@@ -123,7 +150,9 @@ class SceneRecording:
         self.recorder.log_static(
             f"{SCENE_ROOT}/legend",
             rr.TextDocument(
-                f"Force arrows: {self.force_scale * 100:g} cm per N ({1 / self.force_scale:g} N per m of arrow). Frames: x red, y green, z blue,"
+                f"Force arrows: {self.force_scale * 100:g} cm per N ({1 / self.force_scale:g} N per m of arrow)."
+                f" Torque arrows (joint torques, commanded torques; along the axis, right-hand rule): {self.torque_scale * 100:g} cm per N·m"
+                f" ({1 / self.torque_scale:g} N·m per m of arrow). Frames: x red, y green, z blue,"
                 f" {AXIS_LENGTH * 100:g} cm. Recorded at {self.rate_hz:g} Hz of simulated time. Contacts: the environment's push on the robot."
             ),
         )
@@ -167,6 +196,10 @@ class SceneRecording:
             sites = m.actuator_trnid[self._site_actuators, 0]
             axes = np.einsum("nij,nj->ni", data.site_xmat[sites].reshape(-1, 3, 3), m.actuator_gear[self._site_actuators, :3])
             self.recorder.log_arrows(f"{SCENE_ROOT}/actuators", t, data.site_xpos[sites], axes * data.actuator_force[self._site_actuators, None] * self.force_scale)
+        if len(self._actuated_hinges):
+            joints = self._actuated_hinges
+            torques = data.qfrc_actuator[m.jnt_dofadr[joints]]
+            self.recorder.log_arrows(f"{SCENE_ROOT}/joint_torques", t, data.xanchor[joints], data.xaxis[joints] * torques[:, None] * self.torque_scale)
 
     def log_force(self, name: str, t: float, point_world: np.ndarray, force_world: np.ndarray) -> None:
         """One named force arrow at ``point_world`` [m]: ``force_world`` [N], world frame."""
@@ -176,6 +209,15 @@ class SceneRecording:
 
             self.recorder.log_static(entity, rr.Arrows3D.from_fields(colors=[next(self._colors)], labels=[name], show_labels=True))
         self.recorder.log_arrows(entity, t, point_world, np.asarray(force_world) * self.force_scale)
+
+    def log_torque(self, name: str, t: float, point_world: np.ndarray, torque_world: np.ndarray) -> None:
+        """One named torque arrow at ``point_world`` [m]: ``torque_world`` [N·m], world frame, along its axis."""
+        entity = f"{SCENE_ROOT}/torques/{name}"
+        if self._first(entity):
+            import rerun as rr
+
+            self.recorder.log_static(entity, rr.Arrows3D.from_fields(colors=[next(self._colors)], labels=[f"{name} torque"], show_labels=True))
+        self.recorder.log_arrows(entity, t, point_world, np.asarray(torque_world) * self.torque_scale)
 
     def log_frame(self, name: str, t: float, T_world_frame: pin.SE3) -> None:
         """A named frame's pose, drawn as axes (its path as ``paths/<name>``)."""

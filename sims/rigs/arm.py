@@ -53,14 +53,15 @@ class TorqueLoop:
         return torque
 
 
-def log_arm_scene(scene: SceneRecording, sim: ArmSim, T_world_desired: pin.SE3, *, hand_force_world: np.ndarray | None = None) -> None:
-    """One recorded tick of the arm's 3-D scene (:mod:`sims.plants.scene_recording`): its links and
-    contacts, the tool tip's frame ("tool") and the desired one, the F/T reading at the tip and, where
-    given, the hand's force on it (world [N])."""
+def log_arm_scene(scene: SceneRecording, sim: ArmSim, T_world_desired: pin.SE3 | None, *, hand_force_world: np.ndarray | None = None) -> None:
+    """One recorded tick of the arm's 3-D scene (:mod:`sims.plants.scene_recording`): its links,
+    contacts and joint torques, the tool tip's frame ("tool") and, where given, the desired one, the
+    F/T reading at the tip and, where given, the hand's force on it (world [N])."""
     t, T_world_tip = sim.time, sim.tool_tip_pose()
     scene.log_bodies(sim.data)
     scene.log_frame("tool", t, T_world_tip)
-    scene.log_frame("desired", t, T_world_desired)
+    if T_world_desired is not None:
+        scene.log_frame("desired", t, T_world_desired)
     scene.log_force("ft_measured", t, T_world_tip.translation, T_world_tip.rotation @ sim.wrench_ext_tool()[:3])
     if hand_force_world is not None:
         scene.log_force("hand", t, T_world_tip.translation, hand_force_world)
@@ -80,13 +81,13 @@ VARIANTS = ("observer", "no-observer", "conventional")
 def null_space_controller(variant: str, q0: np.ndarray = HOME) -> ArmNullSpaceController:
     """One of :data:`VARIANTS` on the arm, springing back to q0."""
     model = arm_model()
-    common = dict(
-        stiffness=np.full(3, NULLSPACE_TASK_STIFFNESS),
-        damping=np.full(3, NULLSPACE_TASK_DAMPING),
-        null_stiffness=NULLSPACE_JOINT_STIFFNESS,
-        posture=q0,
-        torque_limits=TorqueLimits(model.torque_limits),
-    )
+    common = {
+        "stiffness": np.full(3, NULLSPACE_TASK_STIFFNESS),
+        "damping": np.full(3, NULLSPACE_TASK_DAMPING),
+        "null_stiffness": NULLSPACE_JOINT_STIFFNESS,
+        "posture": q0,
+        "torque_limits": TorqueLimits(model.torque_limits),
+    }
     if variant == "conventional":
         law = ProjectedNullSpaceImpedance(null_damping=NULLSPACE_DAMPING, **common)
     elif variant in ("observer", "no-observer"):

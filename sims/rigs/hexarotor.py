@@ -90,9 +90,9 @@ def attitude_error_deg(R: np.ndarray, R_desired: np.ndarray) -> float:
 
 def log_vehicle_scene(scene: SceneRecording, sim: HexSim, wrench_commanded_body: np.ndarray, T_world_desired: pin.SE3 | None = None) -> None:
     """One recorded tick of the vehicle's 3-D scene (:mod:`sims.plants.scene_recording`): its bodies,
-    rotor thrusts and contacts, the probe tip's frame ("tool") and F/T reading there, the force of the
-    body wrench the rotors were commanded (the allocation's A f: body frame, about the body origin
-    [N, N·m]; on the ground, motors off: zero) at the body origin, a push on
+    rotor thrusts and contacts, the probe tip's frame ("tool") and F/T reading there, the force and
+    the torque of the body wrench the rotors were commanded (the allocation's A f: body frame, about
+    the body origin [N, N·m]; on the ground, motors off: zero) at the body origin, a push on
     the probe (``sim.hand``) and the wind at the body (``sim.wind``) where set, and a desired frame
     (the set body pose, or a tool reference) where given."""
     t, T_world_body, T_world_tip = sim.time, sim.T_world_body, sim.tip_pose()
@@ -102,6 +102,7 @@ def log_vehicle_scene(scene: SceneRecording, sim: HexSim, wrench_commanded_body:
         scene.log_frame("desired", t, T_world_desired)
     scene.log_force("ft_measured", t, T_world_tip.translation, T_world_tip.rotation @ sim.state().wrench_ext_tool[:3])
     scene.log_force("commanded", t, T_world_body.translation, T_world_body.rotation @ wrench_commanded_body[:3])
+    scene.log_torque("commanded", t, T_world_body.translation, T_world_body.rotation @ wrench_commanded_body[3:])
     if sim.hand is not None:
         scene.log_force("hand", t, T_world_tip.translation, sim.hand(t))
     if sim.wind is not None:

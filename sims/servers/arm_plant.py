@@ -30,6 +30,8 @@ from links.zenoh.ros2 import Ros2Mirror, joint_state_cdr, pose_stamped_cdr, twis
 from links.zenoh.wire import PlantMode, ServoCommandMessage, TorqueCommandMessage
 from platforms.arm.actuation import TORQUE_RATE_LIMIT
 from sims.plants.arm import ArmSim
+from sims.plants.scene_recording import SceneRecording
+from sims.rigs.arm import log_arm_scene
 from sims.rigs.tunings import ARM_SERVO_ACCEL_LIMIT, ARM_SERVO_SPEED_LIMIT
 
 JOINT_NAMES = ["shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"]
@@ -149,6 +151,11 @@ class ArmPlant:
             "servo_accel_limit": limits.servo_accel,
             "clamped_torque_commands": self.clamped_commands,
         }
+
+    def log_scene(self, scene: SceneRecording) -> None:
+        """The arm's links, joint torques and contacts, the tool tip's frame, the F/T reading and the hand's push (:func:`~sims.rigs.arm.log_arm_scene`)."""
+        sim = self.sim
+        log_arm_scene(scene, sim, None, hand_force_world=None if sim.hand is None else sim.hand(sim.time))
 
     def record(self, trace: dict[str, list]) -> None:
         sim = self.sim

@@ -29,7 +29,8 @@ from links.zenoh.ros2 import Ros2Mirror, pose_stamped_cdr, twist_stamped_cdr, wr
 from links.zenoh.wire import BodyWrenchCommandMessage, PlantMode, SetpointCommandMessage
 from platforms.hexarotor.flight_controller import FlightSetpoint
 from sims.plants.hexarotor import HexSim
-from sims.rigs.hexarotor import FlightLoop, vehicle
+from sims.plants.scene_recording import SceneRecording
+from sims.rigs.hexarotor import FlightLoop, log_vehicle_scene, vehicle
 from sims.rigs.tunings import HEX_ACCEL_LIMIT, HEX_GEOFENCE_HEIGHT, HEX_GEOFENCE_RADIUS, HEX_SPEED_LIMIT
 
 
@@ -140,6 +141,10 @@ class HexPlant:
             "accel_limit": limits.accel,
             "allocation_failures": self.loop.allocator.failures,
         }
+
+    def log_scene(self, scene: SceneRecording) -> None:
+        """The vehicle's bodies, rotor thrusts and contacts, the probe tip's frame and F/T reading, the commanded body wrench (:func:`~sims.rigs.hexarotor.log_vehicle_scene`)."""
+        log_vehicle_scene(scene, self.sim, np.zeros(6) if self.loop.last is None else self.loop.last.wrench)
 
     def record(self, trace: dict[str, list]) -> None:
         T = self.sim.T_world_body

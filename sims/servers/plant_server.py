@@ -40,6 +40,7 @@ from links.zenoh.endpoint import LinkEndpoint, PeerNotFound
 from links.zenoh.keys import stream_name
 from links.zenoh.ros2 import Ros2Mirror
 from links.zenoh.wire import PlantMode
+from sims.plants.scene_recording import SceneRecording, decimation
 
 
 class Plant(Protocol):
@@ -91,6 +92,10 @@ class Plant(Protocol):
         """Append this period's plant-specific trace entries."""
         ...
 
+    def log_scene(self, scene: SceneRecording) -> None:
+        """Draw the current instant's 3-D scene (bodies, arrows, the tool's frame)."""
+        ...
+
 
 class PlantServer:
     """Serves a :class:`Plant` over a :class:`~links.zenoh.endpoint.LinkEndpoint` (see the module docstring).
@@ -102,16 +107,21 @@ class PlantServer:
         ros2_domain: mirror the plant's state as ROS 2 CDR on this domain (None: off).
         status_rate_hz: rate of the status publication.
         owner_grace: how long past its deadline a silent owner whose token is alive keeps the plant [s].
+        scene: where the plant draws its 3-D scene, every n-th tick (:func:`~sims.plants.scene_recording.decimation`,
+            n from the scene's rate); the caller saves its recorder (None: nowhere).
     """
 
     def __init__(
-        self, plant: Plant, endpoint: LinkEndpoint, *, rate_hz: float = 500.0, ros2_domain: int | None = None, status_rate_hz: float = 10.0, owner_grace: float = 1.0
+        self, plant: Plant, endpoint: LinkEndpoint, *, rate_hz: float = 500.0, ros2_domain: int | None = None, status_rate_hz: float = 10.0, owner_grace: float = 1.0,
+        scene: SceneRecording | None = None,
     ) -> None:
         self.plant = plant
         self.endpoint = endpoint
         self.period = 1.0 / rate_hz
         self.owner_grace = owner_grace
         self.status_period = 1.0 / status_rate_hz
+        self.scene = scene
+        self._scene_every = 0 if scene is None else decimation(rate_hz, scene.rate_hz)
         keys = endpoint.keys
         self._state_publisher = endpoint.publisher(keys.state)
         self._wrench_publisher = endpoint.publisher(keys.wrench)
@@ -261,6 +271,8 @@ class PlantServer:
         self.trace["fresh"].append(self._fresh)
         self.trace["arrived"].append(self._arrived)
         self.plant.record(self.trace)
+        if self.scene is not None and self.tick % self._scene_every == 0:
+            self.plant.log_scene(self.scene)
 
     def save_trace(self, path: str) -> None:
         """Write the run's trace as .npz: per tick the plant time at its end, the wall time since

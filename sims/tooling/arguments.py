@@ -8,6 +8,10 @@ exit 2 before anything starts (no traceback, no run whose results are then lost)
   network transports), with Zenoh's optional ``?metadata`` and ``#config`` suffixes.
 * :class:`OutputFile`: a file to write at the end of a run, with a required suffix, in a folder that
   exists and can be written now.
+* :class:`RerunViewerAddress`: a rerun viewer's gRPC proxy, ``PORT``, ``HOST:PORT`` or
+  ``rerun+http://HOST:PORT/proxy``, given back as the URL.
+* :class:`RerunTarget`: where a server's recording goes: an ``.rrd`` file (:class:`OutputFile`) or a
+  viewer (:class:`RerunViewerAddress`).
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import math
 import os
 import re
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import click
 
@@ -102,3 +107,39 @@ class OutputFile(click.ParamType):
         if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
             self.fail(f"{str(path)!r} cannot be written", param, ctx)
         return str(value)
+
+
+class RerunViewerAddress(click.ParamType):
+    """A rerun viewer's gRPC proxy: ``PORT`` (on 127.0.0.1), ``HOST:PORT`` or
+    ``rerun+http://HOST:PORT/proxy`` (``rerun+https://``, ``rerun://`` likewise), converted to its URL."""
+
+    name = "rerun viewer address"
+    SCHEMES = ("rerun", "rerun+http", "rerun+https")
+
+    def convert(self, value, param, ctx):
+        text = str(value)
+        if "://" in text:
+            try:
+                parts = urlsplit(text)
+                port = parts.port
+            except ValueError:
+                port = None
+            if parts.scheme in self.SCHEMES and parts.path in ("/proxy", "/proxy/") and parts.hostname and port and _host_port(parts.netloc) is not None:
+                return text
+        elif text.isdigit() and 1 <= int(text) <= 65535:
+            return f"rerun+http://127.0.0.1:{int(text)}/proxy"
+        elif (address := _host_port(text)) is not None and address[1] > 0:
+            return f"rerun+http://{text}/proxy"
+        self.fail(f"{text!r} is not a rerun viewer address; expected PORT, HOST:PORT or rerun+http://HOST:PORT/proxy (e.g. 127.0.0.1:9876)", param, ctx)
+
+
+class RerunTarget(click.ParamType):
+    """Where a recording goes: ``FILE.rrd`` (checked as :class:`OutputFile`) or a viewer
+    (:class:`RerunViewerAddress`, given back as its URL)."""
+
+    name = "rerun file or viewer"
+
+    def convert(self, value, param, ctx):
+        if str(value).endswith(".rrd"):
+            return OutputFile(".rrd").convert(value, param, ctx)
+        return RerunViewerAddress().convert(value, param, ctx)

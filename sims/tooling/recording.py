@@ -1,18 +1,37 @@
-"""Rerun recordings of scenario runs, written once at the end of a run.
+"""Rerun recordings of runs: written once at the end, or streamed while the run goes on.
 
-Everything is buffered in memory and sent as columns (``send_columns``) when the recording is
-saved, so logging never sits on the control hot path. Without a path nothing is recorded, unless
-the recorder collects for a figure (``collect=True``: the scalar series, kept in memory only).
 A recording holds scalar series (one entity tree per scenario, e.g. ``/arm_admittance/...``)
-and, where a scenario draws its 3-D scene (:mod:`sims.plants.scene_recording`), static geometry,
+and, where a run draws its 3-D scene (:mod:`sims.plants.scene_recording`), static geometry,
 poses and arrows under ``/world``; the blueprint sent with it lays the 3-D view beside the plots.
 Open a file with ``rerun FILE.rrd``.
+
+Two ways to send it:
+
+* **at the end** (a scenario's ``--record FILE``): everything is buffered in memory and sent as
+  columns (``send_columns``) when the recording is saved, so logging never sits on the control
+  hot path;
+* **as it goes** (``--spawn``/``--connect``, and the servers' ``--rerun``, see :class:`LiveViewer`):
+  each call is logged at once (rerun batches on its own thread, 10–30 µs a call) to a viewer over
+  gRPC and/or to the file, and nothing is kept but what a figure needs, so a server can stream for
+  hours. A frame's path is then redrawn every ``PATH_REDRAW_EVERY`` poses as its last
+  ``PATH_WINDOW`` points; the blueprint is sent once the entities are known and again when new ones
+  appear (at most once per ``BLUEPRINT_PERIOD_S``). A viewer that goes away ends the stream, never
+  the run: :attr:`Recorder.live_error` says what happened.
+
+Without a path or a viewer nothing is recorded, unless the recorder collects for a figure
+(``collect=True``: the scalar series, kept in memory only).
 """
 
 from __future__ import annotations
 
-from collections import defaultdict
+import os
+import socket
+import sys
+import time
+from collections import defaultdict, deque
+from dataclasses import dataclass
 from pathlib import Path
+from urllib.parse import urlsplit
 
 import numpy as np
 
@@ -22,31 +41,113 @@ TIMELINE = "sim_time"
 """The one timeline: simulated time [s]."""
 PLOTS_PER_SERIES_UP_TO = 6
 """A recording with at most this many scalar series gets one plot per series; more share a plot per parent entity."""
+DEFAULT_VIEWER_PORT = 9876
+"""rerun's default gRPC port: a viewer (``rerun``) listens there unless told otherwise."""
+DEFAULT_VIEWER_URL = f"rerun+http://127.0.0.1:{DEFAULT_VIEWER_PORT}/proxy"
+"""A viewer on this machine at rerun's default port."""
+PATH_WINDOW = 500
+"""Points a streamed frame's path keeps: its last 10 s at the scene's 50 Hz."""
+PATH_REDRAW_EVERY = 25
+"""A streamed path is redrawn every this many poses of its frame (twice a second at 50 Hz)."""
+BLUEPRINT_PERIOD_S = 1.0
+"""A streamed recording sends a changed blueprint at most this often [s of wall time]."""
+FLUSH_TIMEOUT_S = 2.0
+"""How long saving a streamed recording waits for the viewer to take the rest [s]."""
+
+
+@dataclass(frozen=True)
+class LiveViewer:
+    """A rerun viewer a recording streams to while it runs.
+
+    Attributes:
+        url: the viewer's gRPC proxy, ``rerun+http://HOST:PORT/proxy``.
+        spawn: start a viewer (``rerun``, from the rerun-sdk wheel) listening on the url's port first.
+    """
+
+    url: str = DEFAULT_VIEWER_URL
+    spawn: bool = False
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """(host, port) of :attr:`url`."""
+        parts = urlsplit(self.url)
+        return parts.hostname or "127.0.0.1", parts.port or DEFAULT_VIEWER_PORT
+
+    def listening(self, timeout: float = 1.0) -> bool:
+        """True when something accepts TCP connections at the viewer's address (rerun's own connect
+        would retry for 5 s, then drop everything)."""
+        try:
+            with socket.create_connection(self.address, timeout=timeout):
+                return True
+        except OSError:
+            return False
+
+
+def display_missing() -> str | None:
+    """Why no viewer window can open here (no X11 or Wayland display on Linux), or None."""
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        return "no display (DISPLAY and WAYLAND_DISPLAY are unset)"
+    return None
 
 
 class Recorder:
-    """Collects scalar series, poses and arrows against simulated time, saves them to an ``.rrd`` file."""
+    """Collects scalar series, poses and arrows against simulated time; saves them to an ``.rrd``
+    file and/or streams them to a viewer (see the module docstring).
 
-    def __init__(self, path: str | Path | None, application_id: str = "interaction-control", *, collect: bool = False) -> None:
+    Args:
+        path: the ``.rrd`` file to write (None: none).
+        application_id: rerun's application id.
+        collect: keep the scalar series for a figure (:meth:`series`) even without a file.
+        viewer: stream to this viewer while the run goes on.
+        incremental: write the file as the run goes on instead of at :meth:`save` (a long-running
+            server: memory stays bounded); implied by ``viewer``.
+    """
+
+    def __init__(
+        self, path: str | Path | None, application_id: str = "interaction-control", *, collect: bool = False, viewer: LiveViewer | None = None, incremental: bool = False
+    ) -> None:
         self.path = Path(path) if path else None
         self.application_id = application_id
-        self._collecting = self.path is not None or collect
+        self.viewer = viewer
+        self.live_error: str | None = None
+        """Why streaming stopped early (the viewer went away), or None."""
+        self._collect_series = self.path is not None or collect
         self._series: dict[str, tuple[list[float], list[np.ndarray]]] = defaultdict(lambda: ([], []))
         self._poses: dict[str, tuple[list[float], list[np.ndarray], list[np.ndarray]]] = defaultdict(lambda: ([], [], []))
         self._arrows: dict[str, tuple[list[float], list[np.ndarray], list[np.ndarray]]] = defaultdict(lambda: ([], [], []))
         self._static: list[tuple[str, tuple]] = []
-        self._paths: dict[str, tuple[str, tuple[int, int, int]]] = {}
+        self._paths: dict[str, tuple[str, tuple[int, int, int], deque]] = {}
         self._eye: tuple[np.ndarray, np.ndarray] | None = None
+        self._stream = self._open_stream() if viewer is not None or (incremental and self.path is not None) else None
+        self._time: float | None = None
+        self._entities: dict[str, None] = {}  # streamed so far, in first-appearance order
+        self._blueprint_due = False  # a series or the scene appeared since the blueprint was last sent
+        self._scene_seen = False
+        self._blueprint_sent_at = -np.inf
+
+    def _open_stream(self):
+        """The rerun stream that logs as it goes, with its sinks: the file, the viewer (spawned first if asked)."""
+        import rerun as rr
+
+        stream = rr.RecordingStream(self.application_id)
+        sinks = [] if self.path is None else [rr.FileSink(str(self.path))]
+        if self.viewer is not None:
+            if self.viewer.spawn:
+                executable = Path(sys.executable).with_name("rerun")
+                rr.spawn(port=self.viewer.address[1], connect=False, executable_path=str(executable) if executable.exists() else None, recording=stream)
+            sinks.append(rr.GrpcSink(self.viewer.url))
+        stream.set_sinks(*sinks)
+        return stream
 
     @property
     def enabled(self) -> bool:
-        """True when logging keeps what it is given (a file to write, or series for a figure)."""
-        return self._collecting
+        """True when logging keeps what it is given (a file to write, a viewer, or series for a figure)."""
+        return self._collect_series or self._stream is not None
 
     @property
-    def writes_file(self) -> bool:
-        """True when :meth:`save` writes a recording (only then is a 3-D scene worth logging)."""
-        return self.path is not None
+    def records_scene(self) -> bool:
+        """True when the recording goes somewhere a 3-D scene can be seen (a file or a viewer)."""
+        return self.path is not None or self._stream is not None
 
     def series(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Every scalar series so far: entity → (times [s], samples, one row per time)."""
@@ -54,47 +155,72 @@ class Recorder:
 
     def log(self, entity: str, t: float, values: np.ndarray | float) -> None:
         """Append one sample of a scalar or vector series (each component becomes a line)."""
-        if not self._collecting:
+        if not self.enabled:
             return
-        times, samples = self._series[entity]
-        times.append(t)
-        samples.append(np.atleast_1d(np.asarray(values, dtype=float)).copy())
+        sample = np.atleast_1d(np.asarray(values, dtype=float)).copy()
+        if self._collect_series:
+            times, samples = self._series[entity]
+            times.append(t)
+            samples.append(sample)
+        if self._stream is not None:
+            import rerun as rr
+
+            self._live(entity, t, rr.Scalars(sample))
 
     def log_static(self, entity: str, *archetypes) -> None:
         """Log rerun archetypes once, timeless (geometry, colours, a frame's axes)."""
-        if self.path is not None:
+        if self._stream is not None:
+            self._live(entity, None, *archetypes)
+        elif self.path is not None:
             self._static.append((entity, archetypes))
 
     def log_pose(self, entity: str, t: float, translation: np.ndarray, quaternion_xyzw: np.ndarray) -> None:
         """Append the pose of ``entity`` in its parent's frame at ``t``: translation [m], unit quaternion (x, y, z, w)."""
-        if self.path is None:
+        if self._stream is not None:
+            import rerun as rr
+
+            self._live(entity, t, rr.Transform3D.from_fields(translation=translation, quaternion=rr.Quaternion(xyzw=quaternion_xyzw)))
+        elif self.path is not None:
+            times, translations, quaternions = self._poses[entity]
+            times.append(t)
+            translations.append(np.array(translation, dtype=float))
+            quaternions.append(np.array(quaternion_xyzw, dtype=float))
+        else:
             return
-        times, translations, quaternions = self._poses[entity]
-        times.append(t)
-        translations.append(np.array(translation, dtype=float))
-        quaternions.append(np.array(quaternion_xyzw, dtype=float))
+        if entity in self._paths:
+            path_entity, color, points = self._paths[entity]
+            points.append(np.array(translation, dtype=float))
+            if self._stream is not None and len(points) % PATH_REDRAW_EVERY == 0:
+                self._log_path(path_entity, color, points)
 
     def set_eye(self, position: np.ndarray, look_target: np.ndarray) -> None:
         """Where the 3-D view's camera starts and what it looks at (world frame [m])."""
         self._eye = (np.array(position, dtype=float), np.array(look_target, dtype=float))
 
     def log_path_of(self, pose_entity: str, path_entity: str, color: tuple[int, int, int]) -> None:
-        """At :meth:`save`, draw the translations ``pose_entity`` was logged at as one static line strip
-        at ``path_entity`` (the whole path a frame took, in its parent's frame)."""
-        if self.path is not None:
-            self._paths[pose_entity] = (path_entity, color)
+        """Draw the translations ``pose_entity`` is logged at as one static line strip at
+        ``path_entity`` (the path a frame takes, in its parent's frame): the whole path, drawn at
+        :meth:`save`; streamed, its last ``PATH_WINDOW`` points, redrawn as it goes."""
+        if self.records_scene:
+            self._paths[pose_entity] = (path_entity, color, deque(maxlen=PATH_WINDOW if self._stream is not None else None))
 
     def log_arrows(self, entity: str, t: float, origins: np.ndarray, vectors: np.ndarray) -> None:
         """Append the arrows of ``entity`` at ``t`` (n × 3 origins and vectors, n ≥ 0, the parent's frame [m])."""
-        if self.path is None:
-            return
-        times, all_origins, all_vectors = self._arrows[entity]
-        times.append(t)
-        all_origins.append(np.array(origins, dtype=float).reshape(-1, 3))
-        all_vectors.append(np.array(vectors, dtype=float).reshape(-1, 3))
+        origins, vectors = np.array(origins, dtype=float).reshape(-1, 3), np.array(vectors, dtype=float).reshape(-1, 3)
+        if self._stream is not None:
+            import rerun as rr
+
+            self._live(entity, t, rr.Arrows3D.from_fields(origins=origins, vectors=vectors))
+        elif self.path is not None:
+            times, all_origins, all_vectors = self._arrows[entity]
+            times.append(t)
+            all_origins.append(origins)
+            all_vectors.append(vectors)
 
     def save(self) -> Path | None:
-        """Write everything logged so far, with its blueprint; returns the path written, or None when disabled."""
+        """Write what is left, with its blueprint, and end the stream; returns the file written (None: none)."""
+        if self._stream is not None:
+            return self._end_stream()
         if self.path is None:
             return None
         import rerun as rr
@@ -107,9 +233,9 @@ class Recorder:
             rr.send_columns(entity, indexes=[_time_column(times)], columns=rr.Scalars.columns(scalars=np.vstack(samples)), recording=stream)
         for entity, (times, translations, quaternions) in self._poses.items():
             rr.send_columns(entity, indexes=[_time_column(times)], columns=rr.Transform3D.columns(translation=np.vstack(translations), quaternion=np.vstack(quaternions)), recording=stream)
-        for entity, (path_entity, color) in self._paths.items():
-            if entity in self._poses:
-                rr.log(path_entity, rr.LineStrips3D([np.vstack(self._poses[entity][1])], colors=[color], radii=[0.002]), static=True, recording=stream)
+        for path_entity, color, points in self._paths.values():
+            if points:
+                rr.log(path_entity, _strip(points, color), static=True, recording=stream)
         for entity, (times, origins, vectors) in self._arrows.items():
             columns = rr.Arrows3D.columns(origins=np.vstack(origins), vectors=np.vstack(vectors)).partition([len(batch) for batch in origins])
             rr.send_columns(entity, indexes=[_time_column(times)], columns=columns, recording=stream)
@@ -117,17 +243,62 @@ class Recorder:
         stream.disconnect()
         return self.path
 
+    def _live(self, entity: str, t: float | None, *archetypes) -> None:
+        """Log ``archetypes`` at ``entity`` now (static when ``t`` is None); a new tick first sends the
+        blueprint if it changed (a new series, or the first of the scene) since it was last sent."""
+        import rerun as rr
+
+        if t is not None and t != self._time:
+            if self._time is not None:  # the tick before is whole: its entities are known
+                self._maybe_send_blueprint()
+            rr.set_time(TIMELINE, duration=t, recording=self._stream)
+            self._time = t
+        if entity not in self._entities:
+            self._entities[entity] = None
+            self._blueprint_due |= _is_series(entity) or not self._scene_seen  # a new plot, or the scene's first entity
+            self._scene_seen |= not _is_series(entity)
+        rr.log(entity, *archetypes, static=t is None, recording=self._stream)
+
+    def _maybe_send_blueprint(self, *, final: bool = False) -> None:
+        if not self._blueprint_due or (not final and time.monotonic() - self._blueprint_sent_at < BLUEPRINT_PERIOD_S):
+            return
+        self._stream.send_blueprint(self.blueprint(), make_active=True, make_default=True)
+        self._blueprint_due, self._blueprint_sent_at = False, time.monotonic()
+
+    def _log_path(self, path_entity: str, color: tuple[int, int, int], points: deque) -> None:
+        import rerun as rr
+
+        rr.log(path_entity, _strip(points, color), static=True, recording=self._stream)
+
+    def _end_stream(self) -> Path | None:
+        for path_entity, color, points in self._paths.values():
+            if points:
+                self._log_path(path_entity, color, points)
+        self._maybe_send_blueprint(final=True)
+        try:
+            self._stream.flush(timeout_sec=FLUSH_TIMEOUT_S)
+        except RuntimeError as error:  # the viewer went away: what it did not take is lost, the run is not
+            self.live_error = str(error)
+        self._stream.disconnect()
+        self._stream = None
+        return self.path
+
     def blueprint(self):
-        """The layout ``rerun FILE.rrd`` opens on: the 3-D scene (when one was logged) beside the scalar plots."""
+        """The layout the viewer opens on: the 3-D scene (when one was logged) beside the scalar plots."""
         import rerun.blueprint as rrb
 
-        plots = [rrb.TimeSeriesView(origin=f"/{origin}", name=origin) for origin in plot_origins(list(self._series))]
-        has_scene = any(entity.split("/")[0] == SCENE_ROOT for entity in [*self._poses, *self._arrows, *(entity for entity, _ in self._static)])
-        if not has_scene:
+        series = [entity for entity in self._entities if _is_series(entity)] if self._stream is not None else list(self._series)
+        plots = [rrb.TimeSeriesView(origin=f"/{origin}", name=origin) for origin in plot_origins(series)]
+        scene_entities = self._entities if self._stream is not None else [*self._poses, *self._arrows, *(entity for entity, _ in self._static)]
+        if not any(entity.split("/")[0] == SCENE_ROOT for entity in scene_entities):
             return rrb.Blueprint(rrb.Vertical(*plots), collapse_panels=True)
         eye = None if self._eye is None else rrb.EyeControls3D(position=self._eye[0], look_target=self._eye[1], eye_up=(0.0, 0.0, 1.0))
         scene = rrb.Spatial3DView(origin=f"/{SCENE_ROOT}", name="scene", eye_controls=eye)
         return rrb.Blueprint(rrb.Horizontal(scene, rrb.Vertical(*plots), column_shares=[3, 2]) if plots else scene, collapse_panels=True)
+
+
+def _is_series(entity: str) -> bool:
+    return entity.split("/")[0] != SCENE_ROOT
 
 
 def plot_origins(series: list[str]) -> list[str]:
@@ -135,6 +306,12 @@ def plot_origins(series: list[str]) -> list[str]:
     if len(series) <= PLOTS_PER_SERIES_UP_TO:
         return series
     return list(dict.fromkeys(entity.rsplit("/", 1)[0] if "/" in entity else entity for entity in series))
+
+
+def _strip(points, color: tuple[int, int, int]):
+    import rerun as rr
+
+    return rr.LineStrips3D([np.vstack(points)], colors=[color], radii=[0.002])
 
 
 def _time_column(times: list[float]):

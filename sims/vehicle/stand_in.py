@@ -68,7 +68,10 @@ from platforms.hexarotor.flight_controller import FlightController
 from platforms.hexarotor.rotor_dynamics import RotorLagCompensation
 from sims.plants.hexarotor import VehicleState, vehicle_on_ground
 from sims.plants.hexarotor_sensors import HOME, HexSensors
+from sims.plants.scene_recording import SceneRecording, decimation
+from sims.rigs.hexarotor import log_vehicle_scene
 from sims.rigs.tunings import HEX_PERIOD
+from sims.tooling.recording import Recorder
 from sims.vehicle.offboard import SetpointDecoder, normalised_thrust_scale
 from sims.vehicle.params import Parameters
 from sims.vehicle.rules import SELECTABLE_MODES, Mode, Px4Rules, Sample, Severity
@@ -148,9 +151,21 @@ class StandInVehicle:
         start_xy: where the vehicle stands on the ground, world frame [m].
         peers: ``udpin`` only: how many peers it serves at once, and after how long a silence [s]
             one is forgotten (:class:`links.mavlink.endpoint.PeerPolicy`).
+        recorder: where the vehicle draws its 3-D scene (:mod:`sims.plants.scene_recording`), every
+            n-th physics tick (:func:`~sims.plants.scene_recording.decimation`: 50 Hz); the caller saves it (None: nowhere).
     """
 
-    def __init__(self, address: str, *, lockstep: bool = False, scene: str = "open", signing_key: bytes | None = None, start_xy=(1.0, 0.0), peers: PeerPolicy = DEFAULT_PEERS) -> None:
+    def __init__(
+        self,
+        address: str,
+        *,
+        lockstep: bool = False,
+        scene: str = "open",
+        signing_key: bytes | None = None,
+        start_xy=(1.0, 0.0),
+        peers: PeerPolicy = DEFAULT_PEERS,
+        recorder: Recorder | None = None,
+    ) -> None:
         self.model = HexarotorModel.load()
         self.sensors = HexSensors(self.model)  # telemetry is the estimator's output: no noise
         self.sim = vehicle_on_ground(scene, start_xy)
@@ -202,6 +217,9 @@ class StandInVehicle:
         }
         self._gcs_heard = -math.inf
         """When a MAV_TYPE_GCS heartbeat last arrived (monotonic wall clock [s])."""
+        self._scene_every = decimation(1.0 / HEX_PERIOD)
+        self.scene_recording = SceneRecording.of(recorder, self.sim.model, robot="airframe", rate_hz=1.0 / (HEX_PERIOD * self._scene_every))
+        self._physics_ticks = 0
 
     @property
     def time(self) -> float:
@@ -225,6 +243,9 @@ class StandInVehicle:
         thrusts = np.zeros(self.model.rotor_count) if target is None else self._thrusts(target, state)
         self.thrust_command = thrusts
         self.sim.step(self.rotors.command(thrusts, state.thrusts), HEX_PERIOD)
+        if self.scene_recording is not None and self._physics_ticks % self._scene_every == 0:
+            log_vehicle_scene(self.scene_recording, self.sim, self.model.allocation @ thrusts)
+        self._physics_ticks += 1
         self.rules.auto_disarm(self.time)
         self._send_notices()
 

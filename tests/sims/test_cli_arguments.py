@@ -78,3 +78,35 @@ def test_well_formed_mavlink_addresses_pass(address) -> None:
     from sims.tooling.arguments import MavlinkAddress
 
     assert MavlinkAddress().convert(address, None, None) == address
+
+
+@pytest.mark.parametrize(
+    ("address", "url"),
+    [
+        ("9876", "rerun+http://127.0.0.1:9876/proxy"),
+        ("127.0.0.1:9000", "rerun+http://127.0.0.1:9000/proxy"),
+        ("viewer.local:9876", "rerun+http://viewer.local:9876/proxy"),
+        ("[::1]:9876", "rerun+http://[::1]:9876/proxy"),
+        ("rerun+http://127.0.0.1:9876/proxy", "rerun+http://127.0.0.1:9876/proxy"),
+        ("rerun+https://viewer.example:443/proxy", "rerun+https://viewer.example:443/proxy"),
+    ],
+)
+def test_rerun_viewer_addresses_become_their_grpc_url(address, url) -> None:
+    """A port, HOST:PORT or a rerun URL all name the viewer's gRPC proxy URL."""
+    from sims.tooling.arguments import RerunViewerAddress
+
+    assert RerunViewerAddress().convert(address, None, None) == url
+
+
+@pytest.mark.parametrize("address", ["0", "70000", "65536", "nan", "localhost:0", "http://127.0.0.1:9876/proxy", "rerun+http://127.0.0.1/proxy", "rerun+http://127.0.0.1:9876/other", "a b:9876", "rerun+http://u:p@h:1/proxy"])
+@pytest.mark.parametrize("command", [("run", "core-point-mass", "--connect"), ("arm-server", "--rerun"), ("vehicle", "--rerun")])
+def test_malformed_rerun_viewer_addresses_are_refused(command, address) -> None:
+    """A viewer address that is not PORT, HOST:PORT or rerun+http://HOST:PORT/proxy (port 1-65535) is refused before anything starts."""
+    assert_refused(invoke(*command, address), "rerun viewer address")
+
+
+def test_a_server_takes_one_rerun_file_and_one_viewer_at_most(tmp_path) -> None:
+    """``--rerun`` twice with two files is one line and exit 2, and nothing is written."""
+    result = invoke("hex-server", "--rerun", str(tmp_path / "a.rrd"), "--rerun", str(tmp_path / "b.rrd"))
+    assert result.exit_code == 2 and "at most one .rrd file and one viewer" in result.output, result.output
+    assert not list(tmp_path.iterdir())

@@ -1,15 +1,20 @@
 """Recordings' 3-D scenes (sims.plants.scene_recording), read back with rerun's own reader.
 
 The quick tests log a MuJoCo state directly and compare what the file holds with MuJoCo's own
-poses and forces; the slow ones run `interact run ... --record` and check the scene, the arrows,
-the blueprint and the file's size at the stated rate.
+poses and forces (and the joint torques with Pinocchio's kinematics); the slow ones run `interact
+run ... --record` and check the scene, the arrows, the blueprint and the file's size at the stated
+rate. The live ones stream to a real rerun gRPC relay (the wheel's ``rerun --serve-grpc --save``) on
+a free loopback port and read back what arrived: `interact run --connect`, a plant server's and the
+stand-in vehicle's ``--rerun``.
 """
 
 from __future__ import annotations
 
 import shutil
+import socket
 import subprocess
 import sys
+import time
 from collections import defaultdict
 from pathlib import Path
 
@@ -17,8 +22,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from sims.plants.scene_recording import FORCE_SCALE, PLANE_EXTENT, SCENE_RATE_HZ, SceneRecording
-from sims.tooling.recording import Recorder
+from sims.plants.scene_recording import FORCE_SCALE, PLANE_EXTENT, SCENE_RATE_HZ, TORQUE_SCALE, SceneRecording, decimation
+from sims.tooling.ports import free_port
+from sims.tooling.processes import child_process
+from sims.tooling.recording import LiveViewer, Recorder
 
 
 def read_back(path: Path) -> dict[str, list[dict]]:
@@ -157,6 +164,69 @@ def test_due_accepts_the_ticks_on_the_stated_rate_only(tmp_path) -> None:
         t += 0.0005
         due.append(scene.due(t))
     assert sum(due) == 50 and due[19] and not due[18] and not due[20]
+
+
+def test_joint_torques_are_arrows_along_the_joint_axes_at_the_joints(tmp_path) -> None:
+    """At a random configuration under random motor torques: one arrow per arm joint at the joint's
+    origin, along its axis, τ_j × TORQUE_SCALE long, the origins and axes from Pinocchio's kinematics
+    of the same MJCF (catches a wrong axis, anchor, sign or scale)."""
+    import pinocchio as pin
+
+    from sims.rigs.arm import arm_model
+
+    model, robot = arm()
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-1.5, 1.5, 6)
+    torques = rng.uniform(-1.0, 1.0, 6) * model.actuator_ctrlrange[:6, 1]
+    data.qpos[:6], data.ctrl[:6] = q, torques
+    mujoco.mj_forward(model, data)
+    (arrows,) = scene_of(model, data, tmp_path / "torques.rrd", robot)["/world/joint_torques"]
+    pinocchio = arm_model().pinocchio
+    kinematics = pinocchio.createData()
+    pin.computeJointJacobians(pinocchio, kinematics, q)
+    axes_world = pin.getJointJacobian(pinocchio, kinematics, pinocchio.njoints - 1, pin.LOCAL_WORLD_ALIGNED)[3:].T
+    origins_world = np.array([kinematics.oMi[j].translation for j in range(1, pinocchio.njoints)])
+    np.testing.assert_allclose(np.array(arrows["Arrows3D:origins"]), origins_world, atol=1e-6)
+    np.testing.assert_allclose(np.array(arrows["Arrows3D:vectors"]), axes_world * torques[:, None] * TORQUE_SCALE, atol=1e-9)
+    (legend,) = scene_of(model, data, tmp_path / "legend.rrd", robot)["/world/legend"]
+    assert f"{TORQUE_SCALE * 100:g} cm per N·m" in legend["TextDocument:text"][0]
+
+
+def test_the_vehicles_commanded_torque_is_drawn_at_the_body_in_the_world_frame(tmp_path) -> None:
+    """log_vehicle_scene on a vehicle yawed 90° and rolled 30°: the commanded torque's arrow sits at the body
+    origin and is R_world_body τ_body × TORQUE_SCALE, R from MuJoCo's own xmat."""
+    import pinocchio as pin
+    from scipy.spatial.transform import Rotation
+
+    from sims.plants.hexarotor import HexSim, build_hexarotor_model
+    from sims.rigs.hexarotor import log_vehicle_scene
+
+    rotation = Rotation.from_euler("ZX", (90.0, 30.0), degrees=True).as_matrix()
+    sim = HexSim(build_hexarotor_model(None), pin.SE3(rotation, np.array((0.0, 0.0, 1.5))))
+    path = tmp_path / "torque.rrd"
+    recorder = Recorder(path)
+    wrench_body = np.array((1.0, 2.0, 30.0, 0.4, -0.8, 1.2))
+    log_vehicle_scene(SceneRecording(recorder, sim.model, robot="airframe"), sim, wrench_body)
+    recorder.save()
+    (arrow,) = temporal(read_back(path)["/world/torques/commanded"])
+    airframe = sim.model.body("airframe").id
+    R_world_body = sim.data.xmat[airframe].reshape(3, 3)
+    np.testing.assert_allclose(arrow["Arrows3D:origins"][0], sim.data.xpos[airframe], atol=1e-9)
+    np.testing.assert_allclose(arrow["Arrows3D:vectors"][0], R_world_body @ wrench_body[3:] * TORQUE_SCALE, atol=1e-9)
+
+
+@pytest.mark.parametrize(("tick_rate", "every"), [(500.0, 10), (1000.0, 20), (333.0, 7), (30.0, 1), (2000.0, 40)])
+def test_a_servers_scene_is_every_nth_tick_nearest_50_hz(tick_rate, every) -> None:
+    assert decimation(tick_rate) == every and abs(tick_rate / every - SCENE_RATE_HZ) <= SCENE_RATE_HZ / 2
+
+
+@pytest.mark.parametrize("rate", [0.0, -500.0, float("nan"), float("inf")])
+def test_decimation_refuses_absurd_rates(rate) -> None:
+    with pytest.raises(ValueError, match="finite and positive"):
+        decimation(rate)
+    with pytest.raises(ValueError, match="finite and positive"):
+        decimation(500.0, rate)
 
 
 def test_nothing_is_drawn_without_a_recording() -> None:
@@ -334,3 +404,186 @@ def test_the_readme_screenshot_renders_headless(tmp_path) -> None:
     red = (r > 50) & (r > 1.8 * g) & (r > 1.8 * b)  # the shaded arrow, ≈ (80, 30, 23); the sky is grey-blue
     green = (g > 50) & (g > 1.6 * r) & (g > 1.6 * b)  # the marker, ≈ (31, 96, 45)
     assert red.sum() > 300 and green.sum() > 100
+
+
+# ---------------------------------------------------------------------------------- live streams
+
+
+@pytest.fixture
+def rerun_relay(tmp_path):
+    """A real rerun gRPC relay (the wheel's own binary) on a free loopback port, saving what arrives:
+    (the viewer it is, the file it saves to, its process). Stopped at the end."""
+    import rerun_cli
+
+    binary = Path(rerun_cli.__file__).with_name("rerun")  # the binary itself: `rerun` in bin/ is a Python wrapper whose child outlives a terminate
+    port, saved = free_port(socket.SOCK_STREAM), tmp_path / "arrived.rrd"
+    with child_process([str(binary), "--serve-grpc", "--bind", "127.0.0.1", "--port", str(port), "--save", str(saved), "--threads", "1"]) as relay:
+        viewer = LiveViewer(f"rerun+http://127.0.0.1:{port}/proxy")
+        deadline = time.monotonic() + 20.0
+        while not viewer.listening(0.2):
+            assert relay.poll() is None and time.monotonic() < deadline, "the rerun relay did not start"
+            time.sleep(0.05)
+        yield viewer, saved, relay
+
+
+def arrived(saved: Path, entity: str) -> dict[str, list[dict]]:
+    """What the relay saved, once ``entity`` is in it and the file has stopped growing (at most 10 s)."""
+    size, deadline = -1, time.monotonic() + 10.0
+    while time.monotonic() < deadline:
+        time.sleep(0.2)
+        if saved.exists() and saved.stat().st_size == size and entity in (rows := read_back(saved)):
+            return rows
+        size = saved.stat().st_size if saved.exists() else -1
+    raise AssertionError(f"{entity} did not arrive at the relay within 10 s")
+
+
+NO_FOOTER = pytest.mark.filterwarnings("ignore:RRD file has no footer")
+"""The relay's file has no footer until the relay ends: rerun's reader scans it whole, and says so."""
+
+
+def test_spawn_without_a_display_says_so_in_one_line_and_exits_2(monkeypatch) -> None:
+    """No DISPLAY / WAYLAND_DISPLAY: one line naming the missing display, exit 2, nothing run."""
+    from click.testing import CliRunner
+
+    from sims.cli import main
+
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    result = CliRunner().invoke(main, ["run", "core-point-mass", "--spawn"])
+    assert result.exit_code == 2 and len(result.output.strip().splitlines()) == 1 and "display" in result.output, result.output
+
+
+def test_connect_with_no_viewer_listening_says_so_and_exits_2() -> None:
+    """--connect to a loopback port nobody listens on: one line, exit 2, before the run (rerun itself would retry 5 s, then drop it all)."""
+    from click.testing import CliRunner
+
+    from sims.cli import main
+
+    result = CliRunner().invoke(main, ["run", "core-point-mass", "--connect", str(free_port(socket.SOCK_STREAM))])
+    assert result.exit_code == 2 and len(result.output.strip().splitlines()) == 1 and "no rerun viewer listens" in result.output, result.output
+
+
+def scene_rows(rows: dict[str, list[dict]]) -> dict[str, list[dict]]:
+    """The temporal rows of every entity, sorted by time, without rerun's own bookkeeping columns."""
+    return {entity: sorted(temporal(entity_rows), key=lambda row: row["t"]) for entity, entity_rows in rows.items() if temporal(entity_rows)}
+
+
+@pytest.mark.slow
+@pytest.mark.process
+@pytest.mark.network
+@NO_FOOTER
+def test_connect_streams_the_same_scene_as_record(rerun_relay, tmp_path) -> None:
+    """`interact run arm-admittance --connect ADDR` to a relay: what arrived is what `--record` writes
+    for the same run, entity by entity and value by value (bodies, frames, arrows, joint torques,
+    series, the paths), and the blueprint lays the 3-D view beside the plots."""
+    from click.testing import CliRunner
+
+    from sims.cli import main
+
+    viewer, saved, _ = rerun_relay
+    host, port = viewer.address
+    streamed = CliRunner().invoke(main, ["run", "arm-admittance", "--duration", "0.3", "--connect", f"{host}:{port}"])
+    assert streamed.exit_code in (0, 1) and f"streamed to the rerun viewer at {viewer.url}" in streamed.output, streamed.output
+    recorded_path = tmp_path / "recorded.rrd"
+    CliRunner().invoke(main, ["run", "arm-admittance", "--duration", "0.3", "--record", str(recorded_path)])
+    live, recorded = arrived(saved, "/world/paths/tool"), read_back(recorded_path)
+    live_temporal, recorded_temporal = scene_rows(live), scene_rows(recorded)
+    assert set(live_temporal) == set(recorded_temporal) and "/world/joint_torques" in live_temporal and "/world/forces/hand" in live_temporal
+    for entity, rows in recorded_temporal.items():
+        assert [row["t"] for row in live_temporal[entity]] == pytest.approx([row["t"] for row in rows], abs=1e-9), entity
+        for component in rows[0]:
+            if component != "t" and ":" in component:
+                for live_row, row in zip(live_temporal[entity], rows):
+                    np.testing.assert_allclose(np.array(live_row[component], dtype=float), np.array(row[component], dtype=float), atol=1e-9, err_msg=f"{entity} {component}")
+    assert len(live_temporal["/world/bodies/tool"]) == round(0.3 * SCENE_RATE_HZ)
+    statics = {entity for entity, rows in recorded.items() if any(row["t"] is None for row in rows)}
+    assert statics <= {entity for entity, rows in live.items() if any(row["t"] is None for row in rows)}
+    (recorded_strip,) = [row for row in recorded["/world/paths/tool"] if row["t"] is None][-1]["LineStrips3D:strips"]
+    (live_strip,) = [row for row in live["/world/paths/tool"] if row["t"] is None][-1]["LineStrips3D:strips"]
+    np.testing.assert_allclose(live_strip, recorded_strip, atol=1e-9)
+    views = blueprint_views(saved)
+    assert ("3D", "/world") in views and {origin for kind, origin in views if kind == "TimeSeries"} == {f"/arm_admittance/{s}" for s in ("tool_offset", "model_offset", "hand_force")}
+
+
+@pytest.mark.slow
+@pytest.mark.process
+@pytest.mark.network
+@NO_FOOTER
+def test_a_viewer_that_goes_away_ends_the_stream_not_the_run(rerun_relay) -> None:
+    """The relay killed mid-stream: logging goes on, save() returns and says why the stream ended;
+    what was sent before the kill arrived."""
+    viewer, saved, relay = rerun_relay
+    recorder = Recorder(None, viewer=viewer)
+    for k in range(50):
+        recorder.log("run/before", k * 0.02, float(k))
+    assert len(temporal(arrived(saved, "/run/before")["/run/before"])) == 50
+    relay.kill()
+    relay.wait(timeout=5.0)
+    for k in range(50, 5000):
+        recorder.log("run/after", k * 0.02, float(k))
+    recorder.save()
+    assert recorder.live_error is not None and "gRPC" in recorder.live_error
+
+
+def at_times(trace_times: np.ndarray, times: list[float]) -> np.ndarray:
+    """The trace's index at each of ``times`` (the same instants: the server logs its scene after a tick's trace)."""
+    indices = np.searchsorted(trace_times, np.asarray(times) - 1e-9)
+    np.testing.assert_allclose(trace_times[indices], times, atol=1e-9)
+    return indices
+
+
+@pytest.mark.slow
+@pytest.mark.network
+def test_a_plant_server_with_rerun_file_records_its_bodies_moving(tmp_path) -> None:
+    """`interact arm-server --hand push --rerun FILE` (in-process, no controller: the hold yields a
+    little to the 15 N push from 0.5 s): the arm's bodies at 50 Hz (every 10th tick at 500 Hz), the
+    tool frame where the server's own trace has it, the tool moving after the push, the hand's
+    arrow, and joint torques as long as the torques the trace says were applied."""
+    from click.testing import CliRunner
+
+    from sims.cli import main
+
+    path, trace_path = tmp_path / "arm-server.rrd", tmp_path / "trace.npz"
+    listen = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
+    result = CliRunner().invoke(main, ["arm-server", "--listen", listen, "--hand", "push", "--duration", "1.0", "--max-wall-time", "30", "--rerun", str(path), "--trace", str(trace_path)])
+    assert result.exit_code == 0, result.output
+    rows, trace = read_back(path), np.load(trace_path)
+    for entity in ("/world/bodies/upper_arm_link", "/world/bodies/tool", "/world/frames/tool", "/world/forces/hand", "/world/forces/ft_measured", "/world/joint_torques"):
+        assert len(temporal(rows[entity])) == round(1.0 * SCENE_RATE_HZ), entity
+    tool = temporal(rows["/world/frames/tool"])
+    ticks = at_times(trace["time"], [row["t"] for row in tool])
+    np.testing.assert_array_equal(np.diff(ticks), 10)
+    positions = np.array([row["Transform3D:translation"][0] for row in tool])
+    np.testing.assert_allclose(positions, trace["tool_position"][ticks], atol=1e-6)
+    assert np.linalg.norm(positions[-1] - positions[0]) > 2e-4  # moved under the push: 0.56 mm in 1.5 s measured
+    hand = {round(row["t"], 3): np.array(row["Arrows3D:vectors"][0]) / FORCE_SCALE for row in temporal(rows["/world/forces/hand"])}
+    np.testing.assert_allclose(hand[0.802], (0.0, 15.0, 0.0), atol=1e-9)
+    torques = temporal(rows["/world/joint_torques"])
+    lengths = np.array([np.linalg.norm(row["Arrows3D:vectors"], axis=1) for row in torques]) / TORQUE_SCALE
+    np.testing.assert_allclose(lengths, np.abs(trace["torque"][at_times(trace["time"], [row["t"] for row in torques])]), atol=1e-6)
+    assert "/world/legend" in rows and ("3D", "/world") in blueprint_views(path)
+
+
+@pytest.mark.slow
+def test_the_stand_in_vehicle_with_rerun_file_records_its_scene(tmp_path) -> None:
+    """`interact vehicle --max-sim-time 0.5 --rerun FILE` (in-process, no GCS: it stands disarmed on its
+    gear): the airframe at 50 Hz where the vehicle stands, the rotors' arrows zero, the floor's push
+    on the gear equal to its weight."""
+    from click.testing import CliRunner
+
+    from sims.cli import main
+    from sims.plants.hexarotor import vehicle_on_ground
+
+    path = tmp_path / "vehicle.rrd"
+    address = f"udpin:127.0.0.1:{free_port()}"
+    result = CliRunner().invoke(main, ["vehicle", "--mavlink", address, "--max-sim-time", "0.5", "--max-wall-time", "30", "--rerun", str(path)])
+    assert result.exit_code == 0, result.output
+    rows = read_back(path)
+    airframe = temporal(rows["/world/bodies/airframe"])
+    assert len(airframe) == round(0.5 * SCENE_RATE_HZ)
+    standing = vehicle_on_ground("open", (1.0, 0.0))  # where StandInVehicle puts it by default
+    np.testing.assert_allclose(airframe[-1]["Transform3D:translation"][0], standing.data.xpos[standing.model.body("airframe").id], atol=1e-3)
+    np.testing.assert_allclose(np.array(temporal(rows["/world/actuators"])[-1]["Arrows3D:vectors"]), 0.0, atol=1e-9)
+    weight = -standing.model.opt.gravity[2] * standing.model.body_subtreemass[standing.model.body("airframe").id]
+    np.testing.assert_allclose(np.array(temporal(rows["/world/contacts"])[-1]["Arrows3D:vectors"]).sum(axis=0) / FORCE_SCALE, (0.0, 0.0, weight), atol=0.02 * weight)
+    assert len(temporal(rows["/world/torques/commanded"])) == len(airframe)
