@@ -1,6 +1,9 @@
 """A MuJoCo model's 3-D scene in a recording (:class:`sims.tooling.recording.Recorder`).
 
-The entity tree, under ``/world`` (world frame, z up, metres):
+The entity tree, under ``/world`` (world frame, z up, metres), or ``/world/<case>`` for each case of
+a scenario that runs several in one recording (the blueprint then shows one 3-D view per case, side
+by side on the one simulated-time axis, so scrubbing compares them: what the cases differ in is what
+such a scenario is about):
 
 - ``bodies/<body>``: T_world_body per recorded tick (MuJoCo's ``xpos``/``xquat``); below it, static,
   each visible geom (box, capsule, cylinder, sphere, ellipsoid, mesh; a plane as a 1 mm thick box,
@@ -34,6 +37,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import re
 
 import mujoco
 import numpy as np
@@ -111,16 +115,23 @@ class SceneRecording:
         rate_hz: recorded ticks per simulated second.
         force_scale: arrow length per newton [m/N].
         torque_scale: arrow length per newton-metre [m/(N·m)].
+        case: the case this scene is of, when a recording holds several (its entities under
+            ``/world/<case>``; None: the one scene, under ``/world``).
     """
 
     def __init__(
-        self, recorder: Recorder, model: mujoco.MjModel, *, robot: str, rate_hz: float = SCENE_RATE_HZ, force_scale: float = FORCE_SCALE, torque_scale: float = TORQUE_SCALE
+        self, recorder: Recorder, model: mujoco.MjModel, *, robot: str, rate_hz: float = SCENE_RATE_HZ, force_scale: float = FORCE_SCALE, torque_scale: float = TORQUE_SCALE,
+        case: str | None = None,
     ) -> None:
         for name, value in (("rate_hz", rate_hz), ("force_scale", force_scale), ("torque_scale", torque_scale)):
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and positive, got {value!r}")
+        if case is not None and not re.fullmatch(r"[A-Za-z0-9_-]+", case):
+            raise ValueError(f"case must be a name of letters, digits, '_' and '-', got {case!r}")
         self.recorder = recorder
         self.model = model
+        self.root = SCENE_ROOT if case is None else f"{SCENE_ROOT}/{case}"
+        """The entity this scene lives under."""
         self.rate_hz = float(rate_hz)
         self.force_scale = float(force_scale)
         self.torque_scale = float(torque_scale)
@@ -132,6 +143,7 @@ class SceneRecording:
         self._actuated_hinges = np.array([j for j in driven if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_HINGE], dtype=int)
         self._robot_bodies = [b for b in range(1, model.nbody) if model.body_rootid[b] == self._robot_root]
         self._eye_set = False
+        recorder.add_scene(self.root)
         self._log_geometry()
 
     @classmethod
@@ -140,15 +152,15 @@ class SceneRecording:
         return cls(recorder, model, **options) if recorder is not None and recorder.records_scene else None
 
     def body_entity(self, body: int) -> str:
-        return f"{SCENE_ROOT}/bodies/{self.model.body(body).name or f'body{body}'}"
+        return f"{self.root}/bodies/{self.model.body(body).name or f'body{body}'}"
 
     def _log_geometry(self) -> None:
         import rerun as rr
 
         m = self.model
-        self.recorder.log_static(SCENE_ROOT, rr.ViewCoordinates.RIGHT_HAND_Z_UP)
+        self.recorder.log_static(self.root, rr.ViewCoordinates.RIGHT_HAND_Z_UP)
         self.recorder.log_static(
-            f"{SCENE_ROOT}/legend",
+            f"{self.root}/legend",
             rr.TextDocument(
                 f"Force arrows: {self.force_scale * 100:g} cm per N ({1 / self.force_scale:g} N per m of arrow)."
                 f" Torque arrows (joint torques, commanded torques; along the axis, right-hand rule): {self.torque_scale * 100:g} cm per N·m"
@@ -191,19 +203,19 @@ class SceneRecording:
             on_geom2 = contact_force_world(m, data, i)
             geom1_on_robot = m.body_rootid[m.geom_bodyid[contact.geom1]] == self._robot_root
             points[i], forces[i] = contact.pos, -on_geom2 if geom1_on_robot else on_geom2
-        self.recorder.log_arrows(f"{SCENE_ROOT}/contacts", t, points, forces * self.force_scale)
+        self.recorder.log_arrows(f"{self.root}/contacts", t, points, forces * self.force_scale)
         if self._site_actuators:
             sites = m.actuator_trnid[self._site_actuators, 0]
             axes = np.einsum("nij,nj->ni", data.site_xmat[sites].reshape(-1, 3, 3), m.actuator_gear[self._site_actuators, :3])
-            self.recorder.log_arrows(f"{SCENE_ROOT}/actuators", t, data.site_xpos[sites], axes * data.actuator_force[self._site_actuators, None] * self.force_scale)
+            self.recorder.log_arrows(f"{self.root}/actuators", t, data.site_xpos[sites], axes * data.actuator_force[self._site_actuators, None] * self.force_scale)
         if len(self._actuated_hinges):
             joints = self._actuated_hinges
             torques = data.qfrc_actuator[m.jnt_dofadr[joints]]
-            self.recorder.log_arrows(f"{SCENE_ROOT}/joint_torques", t, data.xanchor[joints], data.xaxis[joints] * torques[:, None] * self.torque_scale)
+            self.recorder.log_arrows(f"{self.root}/joint_torques", t, data.xanchor[joints], data.xaxis[joints] * torques[:, None] * self.torque_scale)
 
     def log_force(self, name: str, t: float, point_world: np.ndarray, force_world: np.ndarray) -> None:
         """One named force arrow at ``point_world`` [m]: ``force_world`` [N], world frame."""
-        entity = f"{SCENE_ROOT}/forces/{name}"
+        entity = f"{self.root}/forces/{name}"
         if self._first(entity):
             import rerun as rr
 
@@ -212,7 +224,7 @@ class SceneRecording:
 
     def log_torque(self, name: str, t: float, point_world: np.ndarray, torque_world: np.ndarray) -> None:
         """One named torque arrow at ``point_world`` [m]: ``torque_world`` [N·m], world frame, along its axis."""
-        entity = f"{SCENE_ROOT}/torques/{name}"
+        entity = f"{self.root}/torques/{name}"
         if self._first(entity):
             import rerun as rr
 
@@ -221,23 +233,23 @@ class SceneRecording:
 
     def log_frame(self, name: str, t: float, T_world_frame: pin.SE3) -> None:
         """A named frame's pose, drawn as axes (its path as ``paths/<name>``)."""
-        entity = f"{SCENE_ROOT}/frames/{name}"
+        entity = f"{self.root}/frames/{name}"
         if self._first(entity):
             import rerun as rr
 
             self.recorder.log_static(entity, rr.TransformAxes3D(AXIS_LENGTH, show_frame=True))
-            self.recorder.log_path_of(entity, f"{SCENE_ROOT}/paths/{name}", next(self._colors))
+            self.recorder.log_path_of(entity, f"{self.root}/paths/{name}", next(self._colors))
         self.recorder.log_pose(entity, t, T_world_frame.translation, _xyzw(quaternion_wxyz(T_world_frame.rotation)))
 
     def log_point(self, name: str, t: float, position_world: np.ndarray) -> None:
         """A named moving point [m] (a model's prediction of where the tool should be; its path as ``paths/<name>``)."""
-        entity = f"{SCENE_ROOT}/points/{name}"
+        entity = f"{self.root}/points/{name}"
         if self._first(entity):
             import rerun as rr
 
             color = next(self._colors)
             self.recorder.log_static(entity, rr.Points3D([[0.0, 0.0, 0.0]], radii=[0.012], colors=[color], labels=[name], show_labels=True))
-            self.recorder.log_path_of(entity, f"{SCENE_ROOT}/paths/{name}", color)
+            self.recorder.log_path_of(entity, f"{self.root}/paths/{name}", color)
         self.recorder.log_pose(entity, t, position_world, (0.0, 0.0, 0.0, 1.0))
 
     def _first(self, entity: str) -> bool:

@@ -16,8 +16,8 @@ from __future__ import annotations
 import functools
 import itertools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
@@ -26,7 +26,8 @@ from interaction.multi_priority import MultiPriorityImpedance
 from interaction.types import PointReference
 from platforms.arm.model import HOME
 from sims.plants.arm import ArmSim, BodyPush, SpringDamperEnvironment, build_arm_model
-from sims.rigs.arm import VARIANTS, null_space_controller
+from sims.plants.scene_recording import SceneRecording
+from sims.rigs.arm import VARIANTS, log_arm_scene, null_space_controller
 from sims.rigs.hands import elbow_push
 from sims.rigs.tunings import ARM_PERIOD
 from sims.scenarios import RunOptions, register
@@ -50,12 +51,15 @@ class HoldRun:
     pushing: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
-def run_with_push(variant: str, desired: Callable[[float], PointReference], push: BodyPush, duration: float, progress=None) -> HoldRun:
-    """Run one controller variant on the free arm under ``push``, tracking ``desired``."""
+def run_with_push(variant: str, desired: Callable[[float], PointReference], push: BodyPush, duration: float, progress=None, recorder=None) -> HoldRun:
+    """Run one controller variant on the free arm under ``push``, tracking ``desired``; its 3-D scene
+    (the arm, its joint torques, the push at the forearm, the desired point) is case ``variant`` of
+    ``recorder``'s (:mod:`sims.plants.scene_recording`)."""
     sim = ArmSim(build_arm_model(None), HOME)
     sim.body_push = push
+    scene = SceneRecording.of(recorder, sim.model, robot="base", case=variant)
     controller = null_space_controller(variant)
-    steps = int(round(duration / ARM_PERIOD))
+    steps = round(duration / ARM_PERIOD)
     run = HoldRun(*(np.zeros(shape) for shape in ((steps,), (steps,), (steps, 6), (steps, 3), (steps, 6), (steps, 6))))
     run.pushing = np.zeros(steps, dtype=bool)
     for k in range(steps):
@@ -71,6 +75,10 @@ def run_with_push(variant: str, desired: Callable[[float], PointReference], push
         run.push_point[k] = sim.body_push_point()
         law = controller.law
         run.estimate[k] = law.disturbance_estimate if isinstance(law, MultiPriorityImpedance) else 0.0
+        if scene is not None and scene.due(sim.time):
+            log_arm_scene(scene, sim, None)
+            scene.log_point("desired", sim.time, desired(sim.time).position_world)
+            scene.log_force("elbow_push", sim.time, run.push_point[k], push.force_world(sim.time))
         if progress is not None and k % 250 == 0:
             progress.update(k, steps)
     return run
@@ -195,7 +203,7 @@ def run_arm_nullspace_push(options: RunOptions, report: ScenarioReport) -> None:
     runs = {}
     for variant in VARIANTS:
         options.progress.start(f"elbow push ({variant})")
-        runs[variant] = run_with_push(variant, desired, push, duration, options.progress)
+        runs[variant] = run_with_push(variant, desired, push, duration, options.progress, options.recorder)
     whole = whole_run(complete)
     figures = NullspacePushFigures(
         ee_rmse_max_m=whole(runs["observer"].rmse.max()),
@@ -256,7 +264,7 @@ def run_arm_nullspace_track(options: RunOptions, report: ScenarioReport) -> None
     runs = {}
     for variant in ("observer", "no-observer"):
         options.progress.start(f"tracking with push ({variant})")
-        runs[variant] = run_with_push(variant, desired, push, duration, options.progress)
+        runs[variant] = run_with_push(variant, desired, push, duration, options.progress, options.recorder)
     observer, without = runs["observer"], runs["no-observer"]
     whole = whole_run(duration >= TRACK_PUSH_STOP)  # a run cut short of the push's end holds no figure
     figures = NullspaceTrackFigures(
@@ -363,7 +371,7 @@ def learn_impedance(
     """Trials k = 1 … N with eq. (19) between them (``sign=-1``: the update flipped): the
     profiles used, the trials, the costs."""
     learner = setup.learner()
-    samples = int(round(setup.trial_length / ARM_PERIOD))
+    samples = round(setup.trial_length / ARM_PERIOD)
     profile = ImpedanceProfile.constant(setup.initial_damping, setup.initial_stiffness, samples)
     profiles, trials, costs = [], [], []
     for k in range(setup.iterations):
@@ -605,7 +613,7 @@ def _plot_learning(path, profiles: list[ImpedanceProfile], trials: list[Trial], 
     if path is None:
         return
     t = np.arange(profiles[0].damping.shape[0]) * ARM_PERIOD
-    label = lambda k: f"k = {k}"  # noqa: E731
+    label = lambda k: f"k = {k}"
     panels = [
         Panel("interaction force f_e (seed 004 Fig. 20)", "t [s]", "[N]", [(label(k), t, trial.force) for k, trial in enumerate(trials, 1)], "Blues"),
         Panel(

@@ -121,8 +121,8 @@ class Recorder:
         self._stream = self._open_stream() if viewer is not None or (incremental and self.path is not None) else None
         self._time: float | None = None
         self._entities: dict[str, None] = {}  # streamed so far, in first-appearance order
-        self._blueprint_due = False  # a series or the scene appeared since the blueprint was last sent
-        self._scene_seen = False
+        self._blueprint_due = False  # a series or a scene appeared since the blueprint was last sent
+        self._scenes: list[str] = []
         self._blueprint_sent_at = -np.inf
 
     def _open_stream(self):
@@ -193,6 +193,12 @@ class Recorder:
             if self._stream is not None and len(points) % PATH_REDRAW_EVERY == 0:
                 self._log_path(path_entity, color, points)
 
+    def add_scene(self, root: str) -> None:
+        """A 3-D scene lives under ``root`` (``world`` or ``world/<case>``): the blueprint gives it a 3-D view."""
+        if root not in self._scenes:
+            self._scenes.append(root)
+            self._blueprint_due = True
+
     def set_eye(self, position: np.ndarray, look_target: np.ndarray) -> None:
         """Where the 3-D view's camera starts and what it looks at (world frame [m])."""
         self._eye = (np.array(position, dtype=float), np.array(look_target, dtype=float))
@@ -245,7 +251,7 @@ class Recorder:
 
     def _live(self, entity: str, t: float | None, *archetypes) -> None:
         """Log ``archetypes`` at ``entity`` now (static when ``t`` is None); a new tick first sends the
-        blueprint if it changed (a new series, or the first of the scene) since it was last sent."""
+        blueprint if it changed (a new series or scene) since it was last sent."""
         import rerun as rr
 
         if t is not None and t != self._time:
@@ -255,8 +261,7 @@ class Recorder:
             self._time = t
         if entity not in self._entities:
             self._entities[entity] = None
-            self._blueprint_due |= _is_series(entity) or not self._scene_seen  # a new plot, or the scene's first entity
-            self._scene_seen |= not _is_series(entity)
+            self._blueprint_due |= _is_series(entity)  # a new plot
         rr.log(entity, *archetypes, static=t is None, recording=self._stream)
 
     def _maybe_send_blueprint(self, *, final: bool = False) -> None:
@@ -284,16 +289,17 @@ class Recorder:
         return self.path
 
     def blueprint(self):
-        """The layout the viewer opens on: the 3-D scene (when one was logged) beside the scalar plots."""
+        """The layout the viewer opens on: the 3-D scene (one view per case, side by side, where there
+        are several) beside the scalar plots."""
         import rerun.blueprint as rrb
 
         series = [entity for entity in self._entities if _is_series(entity)] if self._stream is not None else list(self._series)
         plots = [rrb.TimeSeriesView(origin=f"/{origin}", name=origin) for origin in plot_origins(series)]
-        scene_entities = self._entities if self._stream is not None else [*self._poses, *self._arrows, *(entity for entity, _ in self._static)]
-        if not any(entity.split("/")[0] == SCENE_ROOT for entity in scene_entities):
+        if not self._scenes:
             return rrb.Blueprint(rrb.Vertical(*plots), collapse_panels=True)
         eye = None if self._eye is None else rrb.EyeControls3D(position=self._eye[0], look_target=self._eye[1], eye_up=(0.0, 0.0, 1.0))
-        scene = rrb.Spatial3DView(origin=f"/{SCENE_ROOT}", name="scene", eye_controls=eye)
+        views = [rrb.Spatial3DView(origin=f"/{root}", name="scene" if root == SCENE_ROOT else root.rsplit("/", 1)[1], eye_controls=eye) for root in self._scenes]
+        scene = views[0] if len(views) == 1 else rrb.Horizontal(*views)
         return rrb.Blueprint(rrb.Horizontal(scene, rrb.Vertical(*plots), column_shares=[3, 2]) if plots else scene, collapse_panels=True)
 
 

@@ -587,3 +587,31 @@ def test_the_stand_in_vehicle_with_rerun_file_records_its_scene(tmp_path) -> Non
     weight = -standing.model.opt.gravity[2] * standing.model.body_subtreemass[standing.model.body("airframe").id]
     np.testing.assert_allclose(np.array(temporal(rows["/world/contacts"])[-1]["Arrows3D:vectors"]).sum(axis=0) / FORCE_SCALE, (0.0, 0.0, weight), atol=0.02 * weight)
     assert len(temporal(rows["/world/torques/commanded"])) == len(airframe)
+
+
+@pytest.mark.slow
+def test_a_scenario_of_several_cases_records_one_scene_per_case_side_by_side(tmp_path) -> None:
+    """arm-nullspace-push --record (cut to 0.2 s): each controller variant's arm under /world/<variant>
+    at 50 Hz with its joint torques, the elbow push and the desired point, and one 3-D view per
+    variant in the blueprint."""
+    from click.testing import CliRunner
+
+    from sims.cli import main
+    from sims.rigs.arm import VARIANTS
+
+    path = tmp_path / "cases.rrd"
+    result = CliRunner().invoke(main, ["run", "arm-nullspace-push", "--duration", "0.2", "--record", str(path)])
+    assert result.exit_code in (0, 1), result.output
+    rows = read_back(path)
+    for variant in VARIANTS:
+        for entity in ("bodies/forearm_link", "joint_torques", "forces/elbow_push", "points/desired", "frames/tool"):
+            assert len(temporal(rows[f"/world/{variant}/{entity}"])) == round(0.2 * SCENE_RATE_HZ), (variant, entity)
+        assert rows[f"/world/{variant}/legend"]
+    assert not any(entity.startswith("/world/bodies") for entity in rows)
+    assert {origin for kind, origin in blueprint_views(path) if kind == "3D"} == {f"/world/{variant}" for variant in VARIANTS}
+
+
+@pytest.mark.parametrize("case", ["", "a/b", "two words", "ünï"])
+def test_a_case_name_is_one_entity_path_part(case, tmp_path) -> None:
+    with pytest.raises(ValueError, match="case must be"):
+        SceneRecording(Recorder(tmp_path / "x.rrd"), mujoco.MjModel.from_xml_string(MESH_AND_PLANE), robot="block", case=case)
