@@ -34,6 +34,7 @@ from platforms.rigid_body import RigidBody
 from sims.plants.reference import PointMassPlant, RigidBodyPlant
 from sims.scenarios import RunOptions, register
 from sims.tooling.identification import SecondOrder, StepResponse, identify_least_squares, measure_step_response, relative_error
+from sims.tooling.plots import Panel, save_figure
 from sims.tooling.report import ScenarioReport, Table, at_least, at_most
 
 POINT_MASS = 2.0  # plant mass [kg]
@@ -83,7 +84,7 @@ def point_step_response(formulation: Formulation, duration: float, recorder=None
     reference = PointReference(np.zeros(3), np.zeros(3), np.zeros(3))
     dynamics = TaskDynamics.free(POINT_MASS * np.eye(3))
     direction = STEP_FORCE / np.linalg.norm(STEP_FORCE)
-    steps = int(round(duration / POINT_PERIOD))
+    steps = round(duration / POINT_PERIOD)
     record = np.zeros((4, steps + 1))
     for k in range(steps):
         command = law.step(plant.state(), reference, dynamics)
@@ -137,7 +138,7 @@ def compliance_equilibrium(case: ComplianceCase, duration: float = 3.0) -> tuple
     plant = PointMassPlant(POINT_MASS, rest.copy(), gravity=gravity, environment=lambda x, v: -stiffness_env @ (x - rest))
     reference = PointReference(desired, np.zeros(3), np.zeros(3))
     dynamics = TaskDynamics(POINT_MASS * np.eye(3), np.zeros(3), -POINT_MASS * gravity)
-    for _ in range(int(round(duration / POINT_PERIOD))):
+    for _ in range(round(duration / POINT_PERIOD)):
         plant.step(law.step(plant.state(), reference, dynamics).wrench, POINT_PERIOD)
     measured = -plant.force_ext_world  # force the point exerts on the environment
     predicted = np.linalg.solve(np.eye(3) + stiffness_env @ np.linalg.inv(case.robot_stiffness), stiffness_env @ (desired - rest))
@@ -154,7 +155,7 @@ def admittance_response(duration: float, period: float = 1e-3) -> tuple[np.ndarr
     admittance = PointAdmittance(gains, period=period)
     force = np.array((3.0, -2.0, 1.0))
     reference = PointReference(np.zeros(3), np.zeros(3), np.zeros(3))
-    steps = int(round(duration / period))
+    steps = round(duration / period)
     times = period * np.arange(steps + 1)
     offsets = np.zeros((steps + 1, 3))
     state = PointMassPlant(1.0, np.zeros(3)).state()
@@ -199,7 +200,7 @@ def force_regulation(duration: float, *, force_limit: float = math.inf) -> Force
     # Gravity model g̃ 10 % light (seed 002 writes the model with a tilde): only the integral
     # term can remove the resulting force error.
     dynamics = TaskDynamics(POINT_MASS * np.eye(3), np.zeros(3), -0.9 * POINT_MASS * gravity)
-    steps = int(round(duration / POINT_PERIOD))
+    steps = round(duration / POINT_PERIOD)
     switch = steps // 2
     max_integral, forces = 0.0, []
     for k in range(steps):
@@ -267,12 +268,12 @@ def run_point_mass(options: RunOptions, report: ScenarioReport) -> None:
     duration = options.duration or 6.0
     force = float(np.linalg.norm(STEP_FORCE))
     expected = SecondOrder(0.5, 1.2566, float(POINT_GAINS.stiffness[0, 0])).step_response(force)
-    identified, rows = {}, []
+    identified, rows, records = {}, [], {}
     for formulation in Formulation:
         if formulation is Formulation.GRAVITY_ONLY:
             continue  # identical to NO_ACCELERATION on a point mass (μ = γ = 0)
         options.progress.start(f"step response ({formulation.value})")
-        record = point_step_response(formulation, duration, options.recorder, options.progress)
+        record = records[formulation] = point_step_response(formulation, duration, options.recorder, options.progress)
         identified[formulation] = record.identified()
         if formulation is Formulation.TASK_DYNAMICS:
             features = record.features()
@@ -300,6 +301,27 @@ def run_point_mass(options: RunOptions, report: ScenarioReport) -> None:
         force_settling_after_saturation_s=saturated.settling_after_switch_s,
     )
     report.judge(figures, POINT_MASS_TARGETS)
+    if options.plot is not None:
+        _plot_point_mass(options.plot, records, (times, offsets, closed))
+
+
+def _plot_point_mass(path, records: dict[Formulation, PointStep], admittance: tuple[np.ndarray, np.ndarray, np.ndarray]) -> None:
+    """Seed 000's step response per formulation against the closed form of m q̈ + b q̇ + k q = f with
+    the target's b, k and m = M_d = 0.5 kg (task and joint dynamics shape the inertia) or the plant's
+    2 kg (no acceleration feedback keeps it), and the admittance's step per axis against its closed
+    form; below each, the simulated minus the closed form."""
+    k, damping = float(POINT_GAINS.stiffness[0, 0]), float(POINT_GAINS.damping[0, 0])
+    times, force = records[Formulation.TASK_DYNAMICS].times, records[Formulation.TASK_DYNAMICS].force
+    closed = {mass: SecondOrder(mass, damping, k).step_trajectory(times, force) for mass in (float(POINT_GAINS.inertia[0, 0]), POINT_MASS)}
+    inertia_of = {Formulation.TASK_DYNAMICS: POINT_GAINS.inertia[0, 0], Formulation.JOINT_DYNAMICS: POINT_GAINS.inertia[0, 0], Formulation.NO_ACCELERATION: POINT_MASS}
+    step = Panel(f"impedance: step of |F| = {force:.2f} N (seed 000)", "t [s]", "displacement along F [m]", [(f"closed form, m = {m:g} kg", times, q) for m, q in closed.items()])
+    step.curves += [(f.value, r.times, r.position) for f, r in records.items()]
+    step_error = Panel("impedance: simulated − closed form of its inertia", "t [s]", "[m]", [(f"{f.value} (m = {inertia_of[f]:g} kg)", r.times, r.position - closed[float(inertia_of[f])]) for f, r in records.items()])
+    admittance_times, offsets, admittance_closed = admittance
+    response = Panel("admittance: force step (3, −2, 1) N", "t [s]", "reference offset [m]", [(f"{axis} closed form", admittance_times, admittance_closed[:, i]) for i, axis in enumerate("xyz")])
+    response.curves += [(axis, admittance_times, offsets[:, i]) for i, axis in enumerate("xyz")]
+    response_error = Panel("admittance: simulated − closed form", "t [s]", "[m]", [(axis, admittance_times, offsets[:, i] - admittance_closed[:, i]) for i, axis in enumerate("xyz")])
+    save_figure(path, [step, response, step_error, response_error], title="core-point-mass: responses against their closed forms")
 
 
 # --------------------------------------------------------------------------------------------
@@ -316,7 +338,7 @@ def body_step_record(formulation: Formulation, wrench_step_tool: np.ndarray, dur
     plant = RigidBodyPlant(RIGID_BODY, T_start, environment=lambda T, V: wrench_step_tool)
     law = SpatialImpedance(BODY_GAINS, formulation=formulation)
     reference = PoseReference(T_start)
-    steps = int(round(duration / BODY_PERIOD))
+    steps = round(duration / BODY_PERIOD)
     times, errors = BODY_PERIOD * np.arange(steps + 1), np.zeros((steps + 1, 6))
     for k in range(steps):
         state = plant.state()
@@ -362,7 +384,7 @@ def large_rotation_convergence(angle_deg: float = 170.0, duration: float = 6.0) 
     gains = ImpedanceGains.critically_damped(np.r_[np.full(3, 100.0), np.full(3, 2.0)], np.r_[np.full(3, 1.0), np.full(3, 0.02)], 1.0)
     law = SpatialImpedance(gains)
     reference = PoseReference(T_d)
-    for _ in range(int(round(duration / BODY_PERIOD))):
+    for _ in range(round(duration / BODY_PERIOD)):
         state = plant.state()
         plant.step(law.step(state, reference, RIGID_BODY.task_dynamics(state.T_world_tool, state.twist_tool)).wrench, BODY_PERIOD)
     return math.degrees(float(np.linalg.norm(pin.log3(T_d.actInv(plant.T_world_tool).rotation))))
@@ -414,7 +436,7 @@ def spatial_admittance_translation(duration: float = 4.0, period: float = 1e-3, 
     T_d = pin.SE3(pin.rpy.rpyToMatrix(0.1, 0.4, -0.3), np.array((0.3, 0.1, 0.8)))
     reference = PoseReference(T_d)
     force_desired_frame = np.array((2.0, -1.0, 3.0))
-    steps = int(round(duration / period))
+    steps = round(duration / period)
     worst, peak = 0.0, 0.0
     tool = T_d
     zeta, omega = 4.0 / (2 * math.sqrt(80.0 * 2.0)), math.sqrt(40.0)

@@ -49,6 +49,16 @@ class SecondOrder:
         root = math.sqrt(1 - zeta**2)
         return StepResponse(math.pi / (omega * root), math.exp(-math.pi * zeta / root), force / self.stiffness)
 
+    def step_trajectory(self, times: np.ndarray, force: float) -> np.ndarray:
+        """q(t) from rest under a force step at t = 0: (f/k)(1 − e^(−ζωt)(cos ω_d t + ζ/√(1−ζ²) sin ω_d t)),
+        ω_d = ω√(1−ζ²) (needs ζ < 1)."""
+        zeta, omega = self.damping_ratio, self.natural_frequency
+        if zeta >= 1:
+            raise ValueError(f"no underdamped closed form for damping ratio {zeta:.3f} >= 1")
+        root = math.sqrt(1 - zeta**2)
+        t = np.asarray(times, dtype=float)
+        return force / self.stiffness * (1.0 - np.exp(-zeta * omega * t) * (np.cos(omega * root * t) + zeta / root * np.sin(omega * root * t)))
+
 
 def measure_step_response(times: np.ndarray, response: np.ndarray, *, settled_fraction: float = 0.1) -> StepResponse:
     """Peak time (parabolic refinement of the first maximum), overshoot, and the steady state.

@@ -93,3 +93,17 @@ def test_the_wall_mission_draws_force_against_target_and_the_slide(tmp_path) -> 
     path = tmp_path / "wall.png"
     wall_contact(duration=6.0, plot=path)
     assert colored_pixels(path) > COLORED_PIXELS and Image.open(path).size == (1320, 792)  # 2 × 2 panels at 110 dpi
+
+
+@pytest.mark.parametrize(("mass", "damping", "stiffness", "force"), [(0.5, 1.2566, 19.74, 2.29), (2.0, 1.2566, 19.74, -1.0), (1.5, 6.0, 90.0, 3.0)])
+def test_the_figures_closed_form_step_is_scipys_step_of_the_same_second_order(mass, damping, stiffness, force) -> None:
+    """SecondOrder.step_trajectory (drawn against the simulated steps) = scipy.signal's step response of f/(m s² + b s + k)."""
+    from scipy import signal
+
+    from sims.tooling.identification import SecondOrder
+
+    times = np.linspace(0.0, 6.0, 600)
+    _, expected = signal.step(signal.lti([force], [mass, damping, stiffness]), T=times)
+    np.testing.assert_allclose(SecondOrder(mass, damping, stiffness).step_trajectory(times, force), expected, atol=1e-9 * abs(force / stiffness))
+    with pytest.raises(ValueError, match="underdamped"):
+        SecondOrder(1.0, 20.0, 1.0).step_trajectory(times, 1.0)
