@@ -26,6 +26,7 @@ from sims.rigs.tunings import HEX_ADMITTANCE_GAINS, HEX_IMPEDANCE_GAINS, HEX_PER
 from sims.rigs.wall_mission import HEX_WALL_CONTACT_TARGETS, wall_contact
 from sims.scenarios import RunOptions, register
 from sims.tooling.identification import SecondOrder, admittance_response, identify_least_squares, over_window, relative_error
+from sims.tooling.plots import Panel, save_figure
 from sims.tooling.report import ScenarioReport, at_most, equal, reported
 
 # --------------------------------------------------------------------------------------------
@@ -252,15 +253,16 @@ class Saturation:
     """Distance from HOVER at the end (NaN if the run ends within 2 s of the demand's end)."""
 
 
-def saturation(duration: float = 6.0, recorder=None) -> Saturation:
-    """Hover, then ask for 50 N sideways at the probe tip for 1 s (3 × what the rotors give)."""
+def saturation(duration: float = 6.0, recorder=None, plot=None) -> Saturation:
+    """Hover, then ask for 50 N sideways at the probe tip for 1 s (3 × what the rotors give); with
+    ``plot``, the figure of the allocation against its bounds (:func:`_plot_saturation`)."""
     sim = new_sim()
     loop = FlightLoop(sim)
     setpoint = FlightSetpoint(HOVER.copy(), np.eye(3))
     model = vehicle()
     scene = SceneRecording.of(recorder, sim.model, robot="airframe")
     steps = int(round(duration / HEX_PERIOD))
-    times, demands, received = np.empty(steps), np.empty((steps, 6)), np.empty((steps, 6))
+    times, demands, received, thrusts = np.empty(steps), np.empty((steps, 6)), np.empty((steps, 6)), np.empty((steps, model.rotor_count))
     violations, tilt_max = 0, 0.0
     for k in range(steps):
         t = sim.time
@@ -270,7 +272,7 @@ def saturation(duration: float = 6.0, recorder=None) -> Saturation:
             wrench = wrench + np.r_[0.0, 50.0, 0.0, 0.0, 0.0, 0.0]  # demanded on top of the autopilot's
         loop.apply_body_wrench(wrench)
         times[k], demands[k], received[k] = t, wrench, sim.actuator_wrench_body()
-        commanded = loop.last.thrusts
+        commanded = thrusts[k] = loop.last.thrusts
         violations += int(np.any(commanded < -1e-9) or np.any(commanded > model.thrust_max + 1e-9))
         tilt_max = max(tilt_max, attitude_error_deg(state.T_world_body.rotation, np.eye(3)))
         if recorder is not None and k % 5 == 0:
@@ -279,6 +281,8 @@ def saturation(duration: float = 6.0, recorder=None) -> Saturation:
         if scene is not None and scene.due(sim.time):
             log_vehicle_scene(scene, sim, loop.last.wrench, pin.SE3(np.eye(3), HOVER))
     shortfall = demands - received
+    if plot is not None:
+        _plot_saturation(plot, times, thrusts, model.thrust_max, demands, received)
     window = (DEMAND_START + ROTOR_SETTLING, DEMAND_END)
     recovered = times[-1] >= DEMAND_END + 2.0  # else the final error says nothing of the recovery
     return Saturation(
@@ -289,6 +293,18 @@ def saturation(duration: float = 6.0, recorder=None) -> Saturation:
         tilt_max,
         float(np.linalg.norm(sim.T_world_body.translation - HOVER)) if recovered else math.nan,
     )
+
+
+def _plot_saturation(path, times: np.ndarray, thrusts: np.ndarray, thrust_max: np.ndarray, demands: np.ndarray, received: np.ndarray) -> None:
+    """The commanded rotor thrusts against their bounds [0, f_max], and the body wrench demanded
+    against the one the plant received (MuJoCo's): lateral force given up, lift and torque kept."""
+    bounds = [("f_max", times, np.full_like(times, float(np.max(thrust_max)))), ("0", times, np.zeros_like(times))]
+    panels = [
+        Panel(f"commanded thrusts of the {thrusts.shape[1]} rotors, bounds 0 and f_max = {np.max(thrust_max):g} N (flat lines)", "t [s]", "[N]", [*bounds, *((f"rotor {i}", times, thrusts[:, i]) for i in range(thrusts.shape[1]))]),
+        Panel("body force: demanded vs received", "t [s]", "[N]", [(f"{label} {axis}", times, wrench[:, i]) for i, axis in ((1, "f_y"), (2, "f_z")) for label, wrench in (("demanded", demands), ("received", received))]),
+        Panel(f"body torque: received − demanded (kept, after the rotors' {ROTOR_SETTLING:g} s lag)", "t [s]", "[N·m]", [(axis, times, received[:, 3 + i] - demands[:, 3 + i]) for i, axis in enumerate(("τ_x", "τ_y", "τ_z"))]),
+    ]
+    save_figure(path, panels, title=f"hex-saturation: 50 N sideways demanded {DEMAND_START:g}–{DEMAND_END:g} s")
 
 
 SATURATION_TARGETS = (
@@ -303,7 +319,7 @@ SATURATION_TARGETS = (
 
 @register("hex-saturation", "Demand 50 N sideways (beyond the rotors) in hover: bounds kept, torque and lift kept, lateral force given up")
 def run_hex_saturation(options: RunOptions, report: ScenarioReport) -> None:
-    report.judge(saturation(options.duration or 6.0, options.recorder), SATURATION_TARGETS)
+    report.judge(saturation(options.duration or 6.0, options.recorder, options.plot), SATURATION_TARGETS)
 
 
 GUST_PEAK, GUST_START, GUST_LENGTH = 15.0, 1.0, 0.5  # [N], [s], [s]
