@@ -11,12 +11,14 @@ Two ways to send it:
   columns (``send_columns``) when the recording is saved, so logging never sits on the control
   hot path;
 * **as it goes** (``--spawn``/``--connect``, and the servers' ``--rerun``, see :class:`LiveViewer`):
-  each call is logged at once (rerun batches on its own thread, 10–30 µs a call) to a viewer over
-  gRPC and/or to the file, and nothing is kept but what a figure needs, so a server can stream for
-  hours. A frame's path is then redrawn every ``PATH_REDRAW_EVERY`` poses as its last
-  ``PATH_WINDOW`` points; the blueprint is sent once the entities are known and again when new ones
-  appear (at most once per ``BLUEPRINT_PERIOD_S``). A viewer that goes away ends the stream, never
-  the run: :attr:`Recorder.live_error` says what happened.
+  the same buffers, each entity sent as columns once it holds ``FLUSH_ROWS`` rows (the entities
+  staggered, so a tick sends one batch at most: a ``log`` call per entity and tick would cost 10×
+  as much), to a viewer over gRPC and/or to the file; what was sent is forgotten unless a figure
+  needs it, so a server can stream for hours. A frame's path is then redrawn every
+  ``PATH_REDRAW_EVERY`` poses as its last ``PATH_WINDOW`` points; the blueprint is sent with the
+  first batches and again when a series or a scene appears (at most once per
+  ``BLUEPRINT_PERIOD_S``). A viewer that goes away ends the stream, never the run:
+  :attr:`Recorder.live_error` says what happened.
 
 Without a path or a viewer nothing is recorded, unless the recorder collects for a figure
 (``collect=True``: the scalar series, kept in memory only).
@@ -45,6 +47,8 @@ DEFAULT_VIEWER_PORT = 9876
 """rerun's default gRPC port: a viewer (``rerun``) listens there unless told otherwise."""
 DEFAULT_VIEWER_URL = f"rerun+http://127.0.0.1:{DEFAULT_VIEWER_PORT}/proxy"
 """A viewer on this machine at rerun's default port."""
+FLUSH_ROWS = 25
+"""A streamed entity is sent once it has this many rows buffered (0.5 s of the scene at 50 Hz)."""
 PATH_WINDOW = 500
 """Points a streamed frame's path keeps: its last 10 s at the scene's 50 Hz."""
 PATH_REDRAW_EVERY = 25
@@ -111,22 +115,24 @@ class Recorder:
         self.viewer = viewer
         self.live_error: str | None = None
         """Why streaming stopped early (the viewer went away), or None."""
-        self._collect_series = self.path is not None or collect
+        streaming = viewer is not None or (incremental and self.path is not None)
+        self._keep_series = collect or (self.path is not None and not streaming)
         self._series: dict[str, tuple[list[float], list[np.ndarray]]] = defaultdict(lambda: ([], []))
         self._poses: dict[str, tuple[list[float], list[np.ndarray], list[np.ndarray]]] = defaultdict(lambda: ([], [], []))
         self._arrows: dict[str, tuple[list[float], list[np.ndarray], list[np.ndarray]]] = defaultdict(lambda: ([], [], []))
         self._static: list[tuple[str, tuple]] = []
         self._paths: dict[str, tuple[str, tuple[int, int, int], deque]] = {}
+        self._path_poses: dict[str, int] = defaultdict(int)  # poses each pathed entity was logged at
         self._eye: tuple[np.ndarray, np.ndarray] | None = None
-        self._stream = self._open_stream() if viewer is not None or (incremental and self.path is not None) else None
-        self._time: float | None = None
-        self._entities: dict[str, None] = {}  # streamed so far, in first-appearance order
-        self._blueprint_due = False  # a series or a scene appeared since the blueprint was last sent
         self._scenes: list[str] = []
+        self._series_sent: dict[str, int] = defaultdict(int)  # streamed: samples of each kept series already sent
+        self._flush_after: dict[str, int] = {}  # streamed: rows an entity buffers before it is sent
+        self._blueprint_due = False  # a series or a scene appeared since the blueprint was last sent
         self._blueprint_sent_at = -np.inf
+        self._stream = self._open_stream() if streaming else None
 
     def _open_stream(self):
-        """The rerun stream that logs as it goes, with its sinks: the file, the viewer (spawned first if asked)."""
+        """The rerun stream that sends as it goes, with its sinks: the file, the viewer (spawned first if asked)."""
         import rerun as rr
 
         stream = rr.RecordingStream(self.application_id)
@@ -142,7 +148,7 @@ class Recorder:
     @property
     def enabled(self) -> bool:
         """True when logging keeps what it is given (a file to write, a viewer, or series for a figure)."""
-        return self._collect_series or self._stream is not None
+        return self._keep_series or self.records_scene
 
     @property
     def records_scene(self) -> bool:
@@ -150,48 +156,44 @@ class Recorder:
         return self.path is not None or self._stream is not None
 
     def series(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """Every scalar series so far: entity → (times [s], samples, one row per time)."""
-        return {entity: (np.asarray(times), np.vstack(samples)) for entity, (times, samples) in self._series.items()}
+        """Every scalar series kept (for a figure): entity → (times [s], samples, one row per time)."""
+        return {entity: (np.asarray(times), np.vstack(samples)) for entity, (times, samples) in self._series.items() if times} if self._keep_series else {}
 
     def log(self, entity: str, t: float, values: np.ndarray | float) -> None:
         """Append one sample of a scalar or vector series (each component becomes a line)."""
         if not self.enabled:
             return
-        sample = np.atleast_1d(np.asarray(values, dtype=float)).copy()
-        if self._collect_series:
-            times, samples = self._series[entity]
-            times.append(t)
-            samples.append(sample)
-        if self._stream is not None:
-            import rerun as rr
-
-            self._live(entity, t, rr.Scalars(sample))
+        if entity not in self._series:
+            self._blueprint_due = True  # a new plot
+        times, samples = self._series[entity]
+        times.append(t)
+        samples.append(np.atleast_1d(np.asarray(values, dtype=float)).copy())
+        self._send_if_due(entity, len(times) - self._series_sent[entity])
 
     def log_static(self, entity: str, *archetypes) -> None:
         """Log rerun archetypes once, timeless (geometry, colours, a frame's axes)."""
         if self._stream is not None:
-            self._live(entity, None, *archetypes)
+            import rerun as rr
+
+            rr.log(entity, *archetypes, static=True, recording=self._stream)
         elif self.path is not None:
             self._static.append((entity, archetypes))
 
     def log_pose(self, entity: str, t: float, translation: np.ndarray, quaternion_xyzw: np.ndarray) -> None:
         """Append the pose of ``entity`` in its parent's frame at ``t``: translation [m], unit quaternion (x, y, z, w)."""
-        if self._stream is not None:
-            import rerun as rr
-
-            self._live(entity, t, rr.Transform3D.from_fields(translation=translation, quaternion=rr.Quaternion(xyzw=quaternion_xyzw)))
-        elif self.path is not None:
-            times, translations, quaternions = self._poses[entity]
-            times.append(t)
-            translations.append(np.array(translation, dtype=float))
-            quaternions.append(np.array(quaternion_xyzw, dtype=float))
-        else:
+        if not self.records_scene:
             return
+        times, translations, quaternions = self._poses[entity]
+        times.append(t)
+        translations.append(np.array(translation, dtype=float))
+        quaternions.append(np.array(quaternion_xyzw, dtype=float))
         if entity in self._paths:
             path_entity, color, points = self._paths[entity]
-            points.append(np.array(translation, dtype=float))
-            if self._stream is not None and len(points) % PATH_REDRAW_EVERY == 0:
+            points.append(translations[-1])
+            self._path_poses[entity] += 1  # not len(points): a full window stays PATH_WINDOW long
+            if self._stream is not None and self._path_poses[entity] % PATH_REDRAW_EVERY == 0:
                 self._log_path(path_entity, color, points)
+        self._send_if_due(entity, len(times))
 
     def add_scene(self, root: str) -> None:
         """A 3-D scene lives under ``root`` (``world`` or ``world/<case>``): the blueprint gives it a 3-D view."""
@@ -212,16 +214,13 @@ class Recorder:
 
     def log_arrows(self, entity: str, t: float, origins: np.ndarray, vectors: np.ndarray) -> None:
         """Append the arrows of ``entity`` at ``t`` (n × 3 origins and vectors, n ≥ 0, the parent's frame [m])."""
-        origins, vectors = np.array(origins, dtype=float).reshape(-1, 3), np.array(vectors, dtype=float).reshape(-1, 3)
-        if self._stream is not None:
-            import rerun as rr
-
-            self._live(entity, t, rr.Arrows3D.from_fields(origins=origins, vectors=vectors))
-        elif self.path is not None:
-            times, all_origins, all_vectors = self._arrows[entity]
-            times.append(t)
-            all_origins.append(origins)
-            all_vectors.append(vectors)
+        if not self.records_scene:
+            return
+        times, all_origins, all_vectors = self._arrows[entity]
+        times.append(t)
+        all_origins.append(np.array(origins, dtype=float).reshape(-1, 3))
+        all_vectors.append(np.array(vectors, dtype=float).reshape(-1, 3))
+        self._send_if_due(entity, len(times))
 
     def save(self) -> Path | None:
         """Write what is left, with its blueprint, and end the stream; returns the file written (None: none)."""
@@ -235,34 +234,54 @@ class Recorder:
         stream.save(str(self.path), default_blueprint=self.blueprint())
         for entity, archetypes in self._static:
             rr.log(entity, *archetypes, static=True, recording=stream)
-        for entity, (times, samples) in self._series.items():
-            rr.send_columns(entity, indexes=[_time_column(times)], columns=rr.Scalars.columns(scalars=np.vstack(samples)), recording=stream)
-        for entity, (times, translations, quaternions) in self._poses.items():
-            rr.send_columns(entity, indexes=[_time_column(times)], columns=rr.Transform3D.columns(translation=np.vstack(translations), quaternion=np.vstack(quaternions)), recording=stream)
+        for entity in [*self._series, *self._poses, *self._arrows]:
+            self._send(entity, stream)
         for path_entity, color, points in self._paths.values():
             if points:
                 rr.log(path_entity, _strip(points, color), static=True, recording=stream)
-        for entity, (times, origins, vectors) in self._arrows.items():
-            columns = rr.Arrows3D.columns(origins=np.vstack(origins), vectors=np.vstack(vectors)).partition([len(batch) for batch in origins])
-            rr.send_columns(entity, indexes=[_time_column(times)], columns=columns, recording=stream)
         stream.flush()
         stream.disconnect()
         return self.path
 
-    def _live(self, entity: str, t: float | None, *archetypes) -> None:
-        """Log ``archetypes`` at ``entity`` now (static when ``t`` is None); a new tick first sends the
-        blueprint if it changed (a new series or scene) since it was last sent."""
+    def _send_if_due(self, entity: str, buffered: int) -> None:
+        """Streamed: send ``entity``'s buffered rows once there are enough. Each entity's first batch
+        waits a few rows more than the one before it, so the entities of one tick are sent on
+        different ticks (one ``send_columns`` a tick, not twenty)."""
+        if self._stream is None:
+            return
+        due = self._flush_after.setdefault(entity, FLUSH_ROWS + len(self._flush_after) % FLUSH_ROWS)
+        if buffered >= due:
+            self._flush_after[entity] = FLUSH_ROWS
+            self._send(entity, self._stream)
+            self._maybe_send_blueprint()
+
+    def _send(self, entity: str, stream) -> None:
+        """Send ``entity``'s unsent rows as columns; streamed, forget them (a kept series only marks them sent)."""
         import rerun as rr
 
-        if t is not None and t != self._time:
-            if self._time is not None:  # the tick before is whole: its entities are known
-                self._maybe_send_blueprint()
-            rr.set_time(TIMELINE, duration=t, recording=self._stream)
-            self._time = t
-        if entity not in self._entities:
-            self._entities[entity] = None
-            self._blueprint_due |= _is_series(entity)  # a new plot
-        rr.log(entity, *archetypes, static=t is None, recording=self._stream)
+        if entity in self._series:
+            times, samples = self._series[entity]
+            first = self._series_sent[entity]
+            if len(times) > first:
+                rr.send_columns(entity, indexes=[_time_column(times[first:])], columns=rr.Scalars.columns(scalars=np.vstack(samples[first:])), recording=stream)
+            if self._stream is not None and not self._keep_series:
+                times.clear()
+                samples.clear()
+            else:
+                self._series_sent[entity] = len(times)
+        elif entity in self._poses:
+            times, translations, quaternions = self._poses[entity]
+            if times:
+                rr.send_columns(entity, indexes=[_time_column(times)], columns=rr.Transform3D.columns(translation=np.vstack(translations), quaternion=np.vstack(quaternions)), recording=stream)
+            for column in self._poses[entity]:
+                column.clear()
+        elif entity in self._arrows:
+            times, origins, vectors = self._arrows[entity]
+            if times:
+                columns = rr.Arrows3D.columns(origins=np.vstack(origins), vectors=np.vstack(vectors)).partition([len(batch) for batch in origins])
+                rr.send_columns(entity, indexes=[_time_column(times)], columns=columns, recording=stream)
+            for column in self._arrows[entity]:
+                column.clear()
 
     def _maybe_send_blueprint(self, *, final: bool = False) -> None:
         if not self._blueprint_due or (not final and time.monotonic() - self._blueprint_sent_at < BLUEPRINT_PERIOD_S):
@@ -276,6 +295,8 @@ class Recorder:
         rr.log(path_entity, _strip(points, color), static=True, recording=self._stream)
 
     def _end_stream(self) -> Path | None:
+        for entity in [*self._series, *self._poses, *self._arrows]:
+            self._send(entity, self._stream)
         for path_entity, color, points in self._paths.values():
             if points:
                 self._log_path(path_entity, color, points)
@@ -293,18 +314,13 @@ class Recorder:
         are several) beside the scalar plots."""
         import rerun.blueprint as rrb
 
-        series = [entity for entity in self._entities if _is_series(entity)] if self._stream is not None else list(self._series)
-        plots = [rrb.TimeSeriesView(origin=f"/{origin}", name=origin) for origin in plot_origins(series)]
+        plots = [rrb.TimeSeriesView(origin=f"/{origin}", name=origin) for origin in plot_origins(list(self._series))]
         if not self._scenes:
             return rrb.Blueprint(rrb.Vertical(*plots), collapse_panels=True)
         eye = None if self._eye is None else rrb.EyeControls3D(position=self._eye[0], look_target=self._eye[1], eye_up=(0.0, 0.0, 1.0))
         views = [rrb.Spatial3DView(origin=f"/{root}", name="scene" if root == SCENE_ROOT else root.rsplit("/", 1)[1], eye_controls=eye) for root in self._scenes]
         scene = views[0] if len(views) == 1 else rrb.Horizontal(*views)
         return rrb.Blueprint(rrb.Horizontal(scene, rrb.Vertical(*plots), column_shares=[3, 2]) if plots else scene, collapse_panels=True)
-
-
-def _is_series(entity: str) -> bool:
-    return entity.split("/")[0] != SCENE_ROOT
 
 
 def plot_origins(series: list[str]) -> list[str]:

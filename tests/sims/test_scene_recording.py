@@ -441,6 +441,27 @@ NO_FOOTER = pytest.mark.filterwarnings("ignore:RRD file has no footer")
 """The relay's file has no footer until the relay ends: rerun's reader scans it whole, and says so."""
 
 
+def test_a_streamed_path_is_its_last_window_redrawn_every_few_poses(tmp_path) -> None:
+    """A recorder streaming to a file (a server's --rerun): 600 poses of a frame with a path → the path
+    redrawn every PATH_REDRAW_EVERY poses (and once at the end) as its last PATH_WINDOW points (not on
+    every pose once the window is full); every pose in the file once, in batches."""
+    from sims.tooling.recording import PATH_REDRAW_EVERY, PATH_WINDOW
+
+    path = tmp_path / "streamed.rrd"
+    recorder = Recorder(path, incremental=True)
+    recorder.log_path_of("world/frame", "world/path", (255, 0, 0))
+    translations = np.c_[np.arange(600) * 1e-3, np.zeros(600), np.ones(600)]
+    for k, translation in enumerate(translations):
+        recorder.log_pose("world/frame", k * 0.02, translation, (0.0, 0.0, 0.0, 1.0))
+    recorder.save()
+    rows = read_back(path)
+    strips = [row["LineStrips3D:strips"][0] for row in rows["/world/path"]]
+    assert len(strips) == 600 // PATH_REDRAW_EVERY + 1
+    np.testing.assert_allclose(strips[-1], translations[-PATH_WINDOW:])
+    poses = sorted(temporal(rows["/world/frame"]), key=lambda row: row["t"])
+    np.testing.assert_allclose([row["Transform3D:translation"][0] for row in poses], translations)
+
+
 def test_spawn_without_a_display_says_so_in_one_line_and_exits_2(monkeypatch) -> None:
     """No DISPLAY / WAYLAND_DISPLAY: one line naming the missing display, exit 2, nothing run."""
     from click.testing import CliRunner
