@@ -255,16 +255,21 @@ def temporal(rows: list[dict]) -> list[dict]:
 
 
 def blueprint_views(path: Path) -> list[tuple[str, str]]:
-    """(class, origin) of every view in the recording's blueprint."""
+    """(class, origin) of every view in the recording's fullest blueprint: a stream sends a new one
+    when a series appears, the last (which the viewer makes active) holding every view, and rerun's
+    reader lists blueprints in no particular order."""
     from rerun.chunk import RrdReader
 
     reader = RrdReader(path)
-    views = []
-    for chunk in reader.stream(store=reader.blueprints()[0]).to_chunks():
-        batch = chunk.to_record_batch()
-        if "ViewBlueprint:class_identifier" in batch.schema.names:
-            views.append((batch.column("ViewBlueprint:class_identifier").to_pylist()[0][0], batch.column("ViewBlueprint:space_origin").to_pylist()[0][0]))
-    return views
+    layouts = []
+    for store in reader.blueprints():
+        views = []
+        for chunk in reader.stream(store=store).to_chunks():
+            batch = chunk.to_record_batch()
+            if "ViewBlueprint:class_identifier" in batch.schema.names:
+                views.append((batch.column("ViewBlueprint:class_identifier").to_pylist()[0][0], batch.column("ViewBlueprint:space_origin").to_pylist()[0][0]))
+        layouts.append(views)
+    return max(layouts, key=len)
 
 
 def blueprint_eye(path: Path) -> tuple[np.ndarray, np.ndarray]:
