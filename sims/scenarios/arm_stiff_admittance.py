@@ -49,7 +49,8 @@ from platforms.arm.inverse_kinematics import ResolvedRate
 from platforms.arm.model import HOME
 from platforms.arm.task_space import ArmTaskSpace
 from sims.plants.arm import ArmSim, SpringDamperEnvironment, build_arm_model
-from sims.rigs.arm import arm_model, home_dynamics
+from sims.plants.scene_recording import SceneRecording
+from sims.rigs.arm import arm_model, home_dynamics, log_arm_scene
 from sims.rigs.tunings import ARM_PERIOD
 from sims.scenarios import RunOptions, register
 from sims.tooling.identification import contact_growth_rate
@@ -107,7 +108,9 @@ class ContactRun:
 
 
 def contact_run(passivity: bool, *, feedforward: bool = False, duration: float = DURATION, recorder=None, label: str | None = None) -> ContactRun:
-    """The admittance ramps Σ_d 2 cm into the spring and holds it there; the PC on or observing only."""
+    """The admittance ramps Σ_d 2 cm into the spring and holds it there; the PC on or observing only.
+    Its 3-D scene (the arm, its joint torques, the compliant frame as "desired", the spring's push on
+    the tip) is case ``label`` of ``recorder``'s (:mod:`sims.plants.scene_recording`)."""
     sim = ArmSim(build_arm_model(None), HOME, servo_frequency=SERVO_FREQUENCY)
     T_start = sim.tool_tip_pose()
     into = np.array((0.0, 0.0, -1.0))
@@ -122,6 +125,7 @@ def contact_run(passivity: bool, *, feedforward: bool = False, duration: float =
     columns = {name: np.zeros(steps) for name in ("time", "force", "observed_energy", "environment_energy", "environment_energy_truth", "damping")}
     zero = np.zeros(model.nv)
     label = label or ("pc" if passivity else "bare")
+    scene = SceneRecording.of(recorder, sim.model, robot="base", case=label)
     for k in range(steps):
         measured = sim.state()
         task.update_kinematics(measured.position, measured.velocity)
@@ -142,6 +146,9 @@ def contact_run(passivity: bool, *, feedforward: bool = False, duration: float =
             recorder.log(f"arm_stiff_admittance/{label}/force_N", sim.time, columns["force"][k])
             recorder.log(f"arm_stiff_admittance/{label}/observed_energy_J", sim.time, columns["observed_energy"][k])
             recorder.log(f"arm_stiff_admittance/{label}/damping_Ns_per_m", sim.time, columns["damping"][k])
+        if scene is not None and scene.due(sim.time):
+            log_arm_scene(scene, sim, compliant.reference.T_world_desired)
+            scene.log_force("spring", sim.time, sim.tool_tip_pose().translation, -into * sim.environment_force)
     return ContactRun(**columns, acting_steps=controller.acting_steps)
 
 

@@ -615,26 +615,51 @@ def test_the_stand_in_vehicle_with_rerun_file_records_its_scene(tmp_path) -> Non
     assert len(temporal(rows["/world/torques/commanded"])) == len(airframe)
 
 
+SEVERAL_CASES = {
+    "arm-nullspace-push": (("observer", "no-observer", "conventional"), ("bodies/forearm_link", "joint_torques", "forces/elbow_push", "points/desired", "frames/tool")),
+    "arm-stiff-admittance": (("bare", "feedforward", "pc"), ("bodies/tool", "joint_torques", "forces/spring", "frames/desired", "frames/tool")),
+}
+"""Scenarios that run several cases in one recording and draw a scene per case: (the cases, what each case's scene holds)."""
+
+
 @pytest.mark.slow
-def test_a_scenario_of_several_cases_records_one_scene_per_case_side_by_side(tmp_path) -> None:
-    """arm-nullspace-push --record (cut to 0.2 s): each controller variant's arm under /world/<variant>
-    at 50 Hz with its joint torques, the elbow push and the desired point, and one 3-D view per
-    variant in the blueprint."""
+@pytest.mark.parametrize("name", sorted(SEVERAL_CASES))
+def test_a_scenario_of_several_cases_records_one_scene_per_case_side_by_side(name, tmp_path) -> None:
+    """NAME --record (cut to 0.2 s): each case's arm under /world/<case> at 50 Hz with its joint
+    torques and its own arrows and frames, nothing under /world/bodies, and one 3-D view per case."""
     from click.testing import CliRunner
 
     from sims.cli import main
-    from sims.rigs.arm import VARIANTS
 
     path = tmp_path / "cases.rrd"
-    result = CliRunner().invoke(main, ["run", "arm-nullspace-push", "--duration", "0.2", "--record", str(path)])
+    result = CliRunner().invoke(main, ["run", name, "--duration", "0.2", "--record", str(path)])
     assert result.exit_code in (0, 1), result.output
     rows = read_back(path)
-    for variant in VARIANTS:
-        for entity in ("bodies/forearm_link", "joint_torques", "forces/elbow_push", "points/desired", "frames/tool"):
-            assert len(temporal(rows[f"/world/{variant}/{entity}"])) == round(0.2 * SCENE_RATE_HZ), (variant, entity)
-        assert rows[f"/world/{variant}/legend"]
+    cases, entities = SEVERAL_CASES[name]
+    for case in cases:
+        for entity in entities:
+            assert len(temporal(rows[f"/world/{case}/{entity}"])) == round(0.2 * SCENE_RATE_HZ), (case, entity)
+        assert rows[f"/world/{case}/legend"]
     assert not any(entity.startswith("/world/bodies") for entity in rows)
-    assert {origin for kind, origin in blueprint_views(path) if kind == "3D"} == {f"/world/{variant}" for variant in VARIANTS}
+    assert {origin for kind, origin in blueprint_views(path) if kind == "3D"} == {f"/world/{case}" for case in cases}
+    if name == "arm-stiff-admittance":
+        springs_push_up_by_hookes_law(rows, cases)
+
+
+def springs_push_up_by_hookes_law(rows: dict[str, list[dict]], cases: tuple[str, ...]) -> None:
+    """Each case's spring arrow points up and is k·depth long, the depth of the recorded tool frame
+    below the spring's face (the tip at home): Hooke's law from the recording's own poses."""
+    from platforms.arm.model import HOME
+    from sims.plants.arm import ArmSim, build_arm_model
+    from sims.scenarios.arm_stiff_admittance import ENVIRONMENT_STIFFNESS
+
+    face_z = ArmSim(build_arm_model(None), HOME).tool_tip_pose().translation[2]
+    for case in cases:
+        arrows = np.array([row["Arrows3D:vectors"][0] for row in sorted(temporal(rows[f"/world/{case}/forces/spring"]), key=lambda row: row["t"])]) / FORCE_SCALE
+        tool_z = np.array([row["Transform3D:translation"][0][2] for row in sorted(temporal(rows[f"/world/{case}/frames/tool"]), key=lambda row: row["t"])])
+        assert arrows[:, 2].max() > 1.0, case
+        np.testing.assert_allclose(arrows[:, :2], 0.0, atol=1e-9)
+        np.testing.assert_allclose(arrows[:, 2], ENVIRONMENT_STIFFNESS * np.maximum(face_z - tool_z, 0.0), atol=0.05, err_msg=case)
 
 
 @pytest.mark.parametrize("case", ["", "a/b", "two words", "ünï"])
