@@ -29,7 +29,8 @@ from interaction.types import PointReference
 from interaction.variable_impedance import TankedImpedanceReference
 from platforms.arm.model import HOME
 from sims.plants.arm import ArmSim, BodyPush, SpringDamperEnvironment, build_arm_model
-from sims.rigs.arm import VARIANTS, null_space_controller
+from sims.plants.scene_recording import SceneRecording
+from sims.rigs.arm import VARIANTS, log_arm_scene, null_space_controller
 from sims.rigs.hands import elbow_push
 from sims.rigs.tunings import ARM_PERIOD
 from sims.rigs.wrist_ft import RealisticWristSim
@@ -54,10 +55,13 @@ class HoldRun:
     pushing: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
 
-def run_with_push(variant: str, desired: Callable[[float], PointReference], push: BodyPush, duration: float, progress=None) -> HoldRun:
-    """Run one controller variant on the free arm under ``push``, tracking ``desired``."""
+def run_with_push(variant: str, desired: Callable[[float], PointReference], push: BodyPush, duration: float, progress=None, recorder=None) -> HoldRun:
+    """Run one controller variant on the free arm under ``push``, tracking ``desired``; its 3-D scene
+    (the arm, its joint torques, the push at the forearm, the desired point) is case ``variant`` of
+    ``recorder``'s (:mod:`sims.plants.scene_recording`)."""
     sim = ArmSim(build_arm_model(None), HOME)
     sim.body_push = push
+    scene = SceneRecording.of(recorder, sim.model, robot="base", case=variant)
     controller = null_space_controller(variant)
     steps = round(duration / ARM_PERIOD)
     run = HoldRun(*(np.zeros(shape) for shape in ((steps,), (steps,), (steps, 6), (steps, 3), (steps, 6), (steps, 6))))
@@ -75,6 +79,10 @@ def run_with_push(variant: str, desired: Callable[[float], PointReference], push
         run.push_point[k] = sim.body_push_point()
         law = controller.law
         run.estimate[k] = law.disturbance_estimate if isinstance(law, MultiPriorityImpedance) else 0.0
+        if scene is not None and scene.due(sim.time):
+            log_arm_scene(scene, sim, None)
+            scene.log_point("desired", sim.time, desired(sim.time).position_world)
+            scene.log_force("elbow_push", sim.time, run.push_point[k], push.force_world(sim.time))
         if progress is not None and k % 250 == 0:
             progress.update(k, steps)
     return run
@@ -199,7 +207,7 @@ def run_arm_nullspace_push(options: RunOptions, report: ScenarioReport) -> None:
     runs = {}
     for variant in VARIANTS:
         options.progress.start(f"elbow push ({variant})")
-        runs[variant] = run_with_push(variant, desired, push, duration, options.progress)
+        runs[variant] = run_with_push(variant, desired, push, duration, options.progress, options.recorder)
     whole = whole_run(complete)
     figures = NullspacePushFigures(
         ee_rmse_max_m=whole(runs["observer"].rmse.max()),
@@ -260,7 +268,7 @@ def run_arm_nullspace_track(options: RunOptions, report: ScenarioReport) -> None
     runs = {}
     for variant in ("observer", "no-observer"):
         options.progress.start(f"tracking with push ({variant})")
-        runs[variant] = run_with_push(variant, desired, push, duration, options.progress)
+        runs[variant] = run_with_push(variant, desired, push, duration, options.progress, options.recorder)
     observer, without = runs["observer"], runs["no-observer"]
     whole = whole_run(duration >= TRACK_PUSH_STOP)  # a run cut short of the push's end holds no figure
     figures = NullspaceTrackFigures(
