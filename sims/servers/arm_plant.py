@@ -38,6 +38,7 @@ from links.zenoh import wire
 from links.zenoh.ros2 import Ros2Mirror, joint_state_cdr, pose_stamped_cdr, twist_stamped_cdr, wrench_stamped_cdr
 from links.zenoh.wire import PlantMode, ServoCommandMessage, TorqueCommandMessage
 from platforms.arm.actuation import TORQUE_RATE_LIMIT
+from platforms.arm.model import ArmState
 from sims.plants.arm import ArmSim
 from sims.plants.scene_recording import SceneRecording
 from sims.rigs.arm import log_arm_scene

@@ -56,7 +56,7 @@ def test_remote_impedance_hovers_and_the_watchdog_holds_position(tmp_path) -> No
     assert params["law"] == "impedance" and params["interface"] == "wrench" and len(params["stiffness"]) == 6
 
     trace = np.load(trace_path)
-    mode, fresh, position, rotation = trace["mode"], trace["fresh"], trace["body_position"], trace["body_rotation"]
+    mode, position, rotation = trace["mode"], trace["body_position"], trace["body_rotation"]
     flying = np.flatnonzero(mode == wire.PlantMode.WRENCH)
     assert len(flying) > 1000 and status["commands"]["lost"] == 0
     start = position[0]
