@@ -1,8 +1,9 @@
-"""Shared fixtures: a seeded generator, samplers of random SE(3) poses and SPD matrices (given a generator), a small
+"""Shared fixtures: ordinary scheduling restored after every test, a seeded generator, samplers of random SE(3) poses and SPD matrices (given a generator), a small
 rigid body with its tool off the CoM, a CDR reader."""
 
 from __future__ import annotations
 
+import os
 import struct
 from typing import Callable
 
@@ -11,6 +12,18 @@ import pinocchio as pin
 import pytest
 
 from platforms.rigid_body import RigidBody
+
+
+@pytest.fixture(autouse=True)
+def _ordinary_scheduling_after_each_test():
+    """A test that runs a Zenoh command or the vehicle in-process (CliRunner) puts pytest itself under SCHED_FIFO and
+    on the CPUs it asked for, as those commands do: put it back, so no later test runs real time by accident."""
+    cpus = os.sched_getaffinity(0) if hasattr(os, "sched_getaffinity") else None
+    yield
+    if hasattr(os, "sched_getscheduler") and os.sched_getscheduler(0) != os.SCHED_OTHER:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+    if cpus is not None and os.sched_getaffinity(0) != cpus:
+        os.sched_setaffinity(0, cpus)
 
 
 @pytest.fixture
