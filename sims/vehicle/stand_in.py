@@ -67,7 +67,7 @@ from links.mavlink import px4
 from links.mavlink.endpoint import DEFAULT_PEERS, MavlinkEndpoint, PeerPolicy, mavlink
 from links.mavlink.param_encoding import value_to_wire, wire_to_value
 from platforms.hexarotor import Allocator, HexarotorModel
-from platforms.hexarotor.flight_controller import FlightController
+from platforms.hexarotor.flight_controller import FlightController, FlightSetpoint
 from platforms.hexarotor.rotor_dynamics import RotorLagCompensation
 from sims.plants.hexarotor import VehicleState, vehicle_on_ground
 from sims.plants.hexarotor_sensors import HOME, HexSensors
@@ -148,6 +148,16 @@ FT_SENSORS = ("realistic", "ideal")
 """What the probe's TOOL_WRENCH is read from (see :class:`StandInVehicle`)."""
 
 
+def _compile_tick_kernels(model: HexarotorModel, state: VehicleState) -> None:
+    """Call each compiled kernel a tick uses once, on throwaway controllers: numba compiles on the first
+    call (seconds on a cold cache, a fresh install's first run), and a lockstep client whose first
+    setpoints met that stall would time out."""
+    flight, hold = FlightController(model, period=HEX_PERIOD), FlightSetpoint(state.T_world_body.translation.copy(), state.T_world_body.rotation.copy())
+    wrench = flight.wrench(state.T_world_body, state.twist_body, hold, saturated=False)
+    flight.attitude_torque(state.T_world_body.rotation, state.twist_body[3:], state.T_world_body.rotation, np.zeros(3), np.zeros(3))
+    Allocator(model).allocate(wrench)
+
+
 class StandInVehicle:
     """The vehicle process (see the module docstring).
 
@@ -184,6 +194,7 @@ class StandInVehicle:
         self.flight = FlightController(self.model, period=HEX_PERIOD)
         self.allocator = Allocator(self.model)
         self.rotors = RotorLagCompensation(self.model.rotor_time_constant, HEX_PERIOD, self.model.thrust_max)
+        _compile_tick_kernels(self.model, self.sim.state())  # before the link opens: never mid-flight
         self.link = MavlinkEndpoint(address, system_id=1, component_id=1, signing_key=signing_key, accept_unsigned=lambda msg_id: msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT, peers=peers)
         self.lockstep = lockstep
         self.parameters = Parameters()
