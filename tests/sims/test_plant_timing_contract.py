@@ -74,8 +74,8 @@ class RecordingPlant:
 
 
 def _serve(delay_ticks: int, ticks: int, answer) -> tuple[RecordingPlant, dict, dict]:
-    """Run ``ticks`` periods with a controller thread; ``answer(seq)`` says when to answer state seq:
-    a wait [s] before answering, or None not to answer it."""
+    """Run ``ticks`` periods with a controller thread; ``answer(seq)`` says how state seq is answered:
+    a list of (wait [s], the seq the command names), sent in that order once each wait is over."""
     plant_options, controller_options = loopback_pair(free_port())
     plant = RecordingPlant()
     server = PlantServer(plant, LinkEndpoint(plant_options, KEYS), rate_hz=RATE, delay_ticks=delay_ticks)
@@ -88,18 +88,25 @@ def _serve(delay_ticks: int, ticks: int, answer) -> tuple[RecordingPlant, dict, 
     def controller() -> None:
         sequence, held, seen = 0, [], 0
         while not done.is_set():
-            seen, _ = states.wait(seen, min([time.perf_counter() + 0.01] + [when for when, _ in held]))
+            seen, _ = states.wait(seen, min([time.perf_counter() + 0.01] + [entry[0] for entry in held]))
             for message in states.take():
-                wait = answer(message.header.seq)
-                if wait is not None:
-                    held.append((time.perf_counter() + wait, message.header.seq))
-            for when, seq in sorted(held):
+                now = time.perf_counter()
+                held += [(now + wait, order, names) for order, (wait, names) in enumerate(answer(message.header.seq))]
+            for when, _, names in sorted(held):
                 if time.perf_counter() >= when:
-                    commands.put(wire.encode_torque_command(link.stream, sequence, 0.0, seq, np.array([float(seq)])))
+                    commands.put(wire.encode_torque_command(link.stream, sequence, 0.0, names, np.array([float(names)])))
                     sequence += 1
-            held = [(when, seq) for when, seq in held if time.perf_counter() < when]
+            held = [entry for entry in held if time.perf_counter() < entry[0]]
 
-    thread = threading.Thread(target=controller, daemon=True)
+    failures: list[BaseException] = []
+
+    def guarded() -> None:
+        try:
+            controller()
+        except BaseException as error:  # the test fails on it below: a dead controller would pass as silence
+            failures.append(error)
+
+    thread = threading.Thread(target=guarded, daemon=True)
     thread.start()
     try:
         status = server.run(duration=ticks / RATE, max_wall_time=30.0, wait_for_controller=10.0)
@@ -109,6 +116,7 @@ def _serve(delay_ticks: int, ticks: int, answer) -> tuple[RecordingPlant, dict, 
         thread.join(2.0)
         server.close()
         link.close()
+    assert not failures, failures
     return plant, status, trace
 
 
@@ -128,7 +136,7 @@ def _check_contract(plant: RecordingPlant, trace: dict, delay_ticks: int) -> np.
 
 @pytest.mark.parametrize("delay_ticks", [1, 3])
 def test_each_command_is_applied_d_periods_after_its_state(delay_ticks) -> None:
-    plant, status, trace = _serve(delay_ticks, 120, lambda seq: 0.0)
+    plant, status, trace = _serve(delay_ticks, 120, lambda seq: [(0.0, seq)])
     fresh = _check_contract(plant, trace, delay_ticks)
     assert fresh.sum() >= 0.5 * (len(fresh) - delay_ticks), status  # the contract was exercised, not only its fallback
     assert status["delay_ticks"] == delay_ticks and status["future_answers"] == 0 and status["commands"]["lost"] == 0
@@ -138,7 +146,7 @@ def test_an_answer_later_than_its_periods_is_late_and_never_applied() -> None:
     """State 40's answer comes 3 periods late (d = 1): tick 41 re-applies state 39's, tick 42 applies state 41's;
     state 40's answer, when it comes, is overtaken and dropped."""
     period = 1.0 / RATE
-    plant, status, trace = _serve(1, 80, lambda seq: 3 * period if seq == 40 else 0.0)
+    plant, status, trace = _serve(1, 80, lambda seq: [(3 * period if seq == 40 else 0.0, seq)])
     _check_contract(plant, trace, 1)
     applied = np.array(plant.applied)
     assert 40.0 not in applied
@@ -150,34 +158,7 @@ def test_an_answer_later_than_its_periods_is_late_and_never_applied() -> None:
 def test_an_answer_to_a_state_not_yet_sent_is_dropped() -> None:
     """Each state's answer also names a state 5 ahead (a confused or hostile controller): those are counted and
     never applied."""
-    plant_options, controller_options = loopback_pair(free_port())
-    plant = RecordingPlant()
-    server = PlantServer(plant, LinkEndpoint(plant_options, KEYS), rate_hz=RATE)
-    link = LinkEndpoint(controller_options, KEYS)
-    states = link.inbox(KEYS.state, frozenset((wire.Kind.JOINT_STATE,)), backlog=64)
-    commands = link.publisher(KEYS.command)
-    link.declare_presence(KEYS.controller_token(link.stream))
-    done = threading.Event()
-
-    def controller() -> None:
-        sequence, seen = 0, 0
-        while not done.is_set():
-            seen, _ = states.wait(seen, time.perf_counter() + 0.01)
-            for message in states.take():
-                seq = message.header.seq
-                for answers in (seq + 5, seq):  # the lie first
-                    commands.put(wire.encode_torque_command(link.stream, sequence, 0.0, answers, np.array([float(answers)])))
-                    sequence += 1
-
-    thread = threading.Thread(target=controller, daemon=True)
-    thread.start()
-    try:
-        status = server.run(duration=60 / RATE, max_wall_time=30.0, wait_for_controller=10.0)
-    finally:
-        done.set()
-        thread.join(2.0)
-        server.close()
-        link.close()
+    plant, status, _ = _serve(1, 60, lambda seq: [(0.0, seq + 5), (0.0, seq)])  # the lie first
     applied = np.array(plant.applied)
     ticks = np.arange(len(applied))
     assert status["future_answers"] >= 50
