@@ -116,12 +116,14 @@ class ArmZenohDelayFigures:
 
 
 ARM_ZENOH_DELAY_TARGETS = (
-    at_least("growth_rate_without_pc_20ms_per_s", 1.0, "1/s", field="delay_20ms.growth_rate_without_pc_per_s"),
+    # bare, the contact goes unstable: the force swings to many times its static value (a fitted growth rate needs
+    # three swings before the tool first bounces, which late commands can leave it without)
+    at_least("force_max_without_pc_20ms_N", 5.0 * static_force(), "N", field="delay_20ms.force_max_without_pc_N"),
+    reported("growth_rate_without_pc_20ms_per_s", "1/s", field="delay_20ms.growth_rate_without_pc_per_s"),
     reported("growth_rate_model_20ms_per_s", "1/s", field="delay_20ms.growth_rate_model_per_s"),
     at_most("growth_rate_with_pc_20ms_per_s", 0.0, "1/s", field="delay_20ms.growth_rate_with_pc_per_s"),
     at_least("channel_energy_min_with_pc_20ms_J", -ENERGY_TOLERANCE, "J", field="delay_20ms.channel_energy_min_with_pc_J"),
     at_most("force_max_with_pc_20ms_N", 2.0 * static_force(), "N", field="delay_20ms.force_max_with_pc_N"),
-    reported("force_max_without_pc_20ms_N", "N", field="delay_20ms.force_max_without_pc_N"),
     reported("growth_rate_without_pc_5ms_per_s", "1/s", field="delay_5ms.growth_rate_without_pc_per_s"),
     at_most("growth_rate_with_pc_5ms_per_s", 0.0, "1/s", field="delay_5ms.growth_rate_with_pc_per_s"),
     at_least("channel_energy_min_with_pc_5ms_J", -ENERGY_TOLERANCE, "J", field="delay_5ms.channel_energy_min_with_pc_J"),
