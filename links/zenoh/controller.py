@@ -123,7 +123,7 @@ def timing_contract(status: dict) -> tuple[float, float]:
             (0, 1] s, 1 … 1000 ticks of delay).
     """
     period, ticks = status.get("period"), status.get("delay_ticks")
-    if not (isinstance(period, float | int) and 0.0 < period <= 1.0 and isinstance(ticks, int) and 1 <= ticks <= 1000):
+    if not (type(period) in (float, int) and 0.0 < period <= 1.0 and type(ticks) is int and 1 <= ticks <= 1000):  # JSON true is no tick count
         raise ConfigurationError(f"the plant's status gives no valid timing contract (period {period!r} s, delay_ticks {ticks!r})")
     return float(period), ticks * float(period)
 

@@ -19,7 +19,7 @@ dips, the contract holds).
 The command applied is one of:
 
 * the command due (it answers k − d: ``fresh_commands``);
-* the newest earlier command, if any command arrived within its interface's deadline
+* the newest earlier command, if any command answering a state sent arrived within its interface's deadline
   (``late_commands``: the due one is later than d whole periods);
 * otherwise **hold**: the deadline watchdog trips (no valid command for T), the plant takes its
   own safe action (:meth:`Plant.hold`) and the status says ``hold`` until a valid command
@@ -202,6 +202,7 @@ class PlantServer:
         self._published_at = np.full(backlog, -math.inf)  # ring: when state seq s left, at s mod backlog
         self._pending: dict[int, wire.Message] = {}  # commands not yet due, by the seq they answer
         self._last: wire.Message | None = None  # the newest command that was due
+        self._heard = -math.inf  # perf_counter() of the newest command that answers a state sent
         self._fresh = self._arrived = False
         self._chosen_at = self._wall_start
         self._scheduling = current_scheduling().as_json()
@@ -263,6 +264,7 @@ class PlantServer:
             if age < ring:
                 self.round_trips.append(arrival - self._published_at[(self.tick - age) % ring])
             self._pending[command.answers] = command
+            self._heard = arrival
 
     def _command_for_this_tick(self) -> wire.Message | None:
         """The command to apply over this period, or None for hold (see the module docstring)."""
@@ -282,7 +284,7 @@ class PlantServer:
             self._fresh = True
             self.fresh_commands += 1
             return command
-        if self._chosen_at - self.commands.arrival_time <= self.plant.deadline(command):  # the controller still speaks
+        if self._chosen_at - self._heard <= self.plant.deadline(command):  # the controller still speaks (a future answer does not count)
             self.late_commands += 1
             return command
         return None

@@ -165,6 +165,15 @@ def test_an_answer_to_a_state_not_yet_sent_is_dropped() -> None:
     assert np.all(applied[1:][~np.isnan(applied[1:])] <= ticks[1:][~np.isnan(applied[1:])] - 1)
 
 
+def test_a_controller_that_only_answers_states_not_yet_sent_is_held_after_the_deadline() -> None:
+    """From state 20 on, every answer names a state 5 ahead: those commands arrive but are dropped, so they are
+    not a controller speaking; the plant re-applies state 19's answer until the deadline (0.2 s), then holds."""
+    plant, status, _ = _serve(1, 120, lambda seq: [(0.0, seq if seq < 20 else seq + 5)])
+    applied = np.array(plant.applied)
+    assert status["watchdog_trips"] >= 1 and np.all(np.isnan(applied[-20:])), applied[-25:]
+    assert np.all(applied[21:50][~np.isnan(applied[21:50])] == 19.0)
+
+
 def test_seq_order_is_modulo_two_to_the_32() -> None:
     assert _ticks_after(5, 3) == 2 and _ticks_after(3, 5) == -2
     assert _ticks_after(2, 0xFFFFFFFE) == 4 and _ticks_after(0xFFFFFFFE, 2) == -4
@@ -174,3 +183,16 @@ def test_seq_order_is_modulo_two_to_the_32() -> None:
 def test_a_delay_outside_the_contract_is_refused(delay_ticks) -> None:
     with pytest.raises(ValueError, match="delay_ticks"):
         PlantServer(RecordingPlant(), None, delay_ticks=delay_ticks)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    "status",
+    [{}, {"period": 0.002}, {"period": 0.002, "delay_ticks": True}, {"period": 0.002, "delay_ticks": 0}, {"period": float("nan"), "delay_ticks": 1}, {"period": 5.0, "delay_ticks": 1}, {"period": 0.002, "delay_ticks": 1.0}],
+)
+def test_a_controller_refuses_a_status_without_a_valid_contract(status) -> None:
+    from interaction.errors import ConfigurationError
+    from links.zenoh.controller import timing_contract
+
+    with pytest.raises(ConfigurationError, match="timing contract"):
+        timing_contract(status)
+    assert timing_contract({"period": 0.002, "delay_ticks": 3}) == (0.002, 0.006)
