@@ -307,9 +307,13 @@ def ardupilot_bridge_command(port: int, scene: str, ft_link: int | None, max_wal
 @click.argument("autopilot", type=click.Choice(["px4", "ardupilot"]))
 @_SCENE
 @click.option(
-    "--task", type=click.Choice(["hover", "wall"]), default=None, help="hover: arm, take off to 2 m, hold 30 s, land. wall (--scene wall): touch with 5 N, hold 10 s, slide 0.3 m, retreat, land. Default: the scene's."
+    "--task",
+    type=click.Choice(["hover", "wall", "twist"]),
+    default=None,
+    help="hover: arm, take off to 2 m, hold 30 s, land. wall (--scene wall): touch with 5 N, hold 10 s, slide 0.3 m, retreat, land."
+    " twist (px4, --scene open): turn to 60° of yaw, move 1.4 m out and back; the client's twist against the bridge's truth. Default: the scene's.",
 )
-@click.option("--trace", type=click.Path(dir_okay=False), default=None, help="The wall task: save the controller's force record here (numpy .npz).")
+@click.option("--trace", type=click.Path(dir_okay=False), default=None, help="The wall and twist tasks: save the controller's record here (numpy .npz).")
 @click.option("--json", "as_json", is_flag=True, help="Print exactly one JSON object instead of the table.")
 def sitl_flight_command(autopilot: str, scene: str, task: str | None, trace: str | None, as_json: bool) -> None:
     """Fly real PX4 / ArduPilot SITL (PX4_SITL_BUILD / ARDUPILOT_SITL_BIN) on its bridge and report (see sims.rigs.sitl_flight, sims.rigs.sitl_wall)."""
@@ -321,6 +325,8 @@ def sitl_flight_command(autopilot: str, scene: str, task: str | None, trace: str
     task = task or ("wall" if scene == "wall" else "hover")
     if task == "wall" and scene != "wall":
         raise click.UsageError(f"the wall task flies in the wall scene only (sitl-flight {autopilot} --scene wall)")
+    if task == "twist" and (autopilot != "px4" or scene != "open"):
+        raise click.UsageError("the twist task flies on PX4 in the open scene only (sitl-flight px4 --task twist): ArduPilot sends no ODOMETRY")
     try:
         {"px4": sitl_flight.px4_build, "ardupilot": sitl_flight.ardupilot_binary}[autopilot]()
     except sitl_flight.MissingBuild as error:
@@ -335,6 +341,10 @@ def sitl_flight_command(autopilot: str, scene: str, task: str | None, trace: str
         from sims.rigs.px4_wall import fly_px4_wall
 
         {"px4": fly_px4_wall, "ardupilot": fly_ardupilot_wall}[autopilot](report, trace=Path(trace) if trace else None)
+    elif task == "twist":
+        from sims.rigs.sitl_twist import fly_px4_twist
+
+        fly_px4_twist(report, trace=Path(trace) if trace else None)
     else:
         sitl_flight.fly_hover(autopilot, scene, report)
     click.echo(json.dumps(report.to_json()) if as_json else report.render())

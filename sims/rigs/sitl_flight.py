@@ -212,8 +212,9 @@ class FlightLog:
         return np.array([v for t, v in zip(times, values) if start <= t <= end])
 
 
-def recording_client(address: str) -> tuple[OffboardClient, FlightLog]:
-    """An :class:`OffboardClient` on ``address`` whose every message from the vehicle also goes into a :class:`FlightLog`."""
+def recording_client(address: str, listener: Callable[[OffboardClient, object], None] | None = None) -> tuple[OffboardClient, FlightLog]:
+    """An :class:`OffboardClient` on ``address`` whose every message from the vehicle also goes into a :class:`FlightLog`
+    and, after the client took it, to ``listener(client, message)``."""
     from links.mavlink.offboard import OffboardClient
 
     log = FlightLog()
@@ -223,6 +224,8 @@ def recording_client(address: str) -> tuple[OffboardClient, FlightLog]:
             super().absorb(m)
             if m.get_srcSystem() == self.target_system:
                 log.take(m)
+                if listener is not None:
+                    listener(self, m)
 
     return RecordingClient(address), log
 

@@ -18,7 +18,7 @@ import pytest
 
 from sims.tooling.processes import interact_command, last_json_line
 
-FLIGHT_BOUND = 360.0  # [s] of wall time per flight (a PX4 hover takes ~50 s, the PX4 wall task 107–246 s, an ArduPilot hover ~100 s)
+FLIGHT_BOUND = 360.0  # [s] of wall time per flight (a PX4 hover takes ~50 s, the twist task ~25 s, the PX4 wall task 30–246 s, an ArduPilot hover ~100 s)
 
 
 def _fly(autopilot: str, *arguments: str) -> dict:
@@ -88,6 +88,20 @@ def test_px4_wall_task_holds_the_force() -> None:
 @pytest.mark.sitl
 @pytest.mark.slow
 @pytest.mark.process
+@_needs("PX4_SITL_BUILD")
+def test_px4_twist_is_px4_s_estimate_in_the_body_frame() -> None:
+    """Real PX4 at 60° of yaw, moving 1.4 m out and back at up to 0.3 m/s: the client's body twist turned into the world
+    with its own attitude is PX4's LOCAL_POSITION_NED velocity (≤ 1 mm/s rms, where a frame slip gives ~0.18 m/s); the
+    error against the bridge's truth is reported beside PX4's own (sims.rigs.sitl_twist)."""
+    report = _fly("px4", "--task", "twist")
+    metrics = report["metrics"]
+    assert metrics["frame_slip_rms_m_s"]["value"] > 100 * metrics["client_vs_estimate_rms_m_s"]["value"]
+    assert metrics["linear_rms_error_m_s"]["value"] <= metrics["estimator_rms_error_m_s"]["value"] + 0.002
+
+
+@pytest.mark.sitl
+@pytest.mark.slow
+@pytest.mark.process
 @_needs("ARDUPILOT_SITL_BIN")
 def test_ardupilot_hover_holds_position_and_yaw() -> None:
     """Real ArduCopter on the shipped defaults and 6DoF mixer: the same hover and targets."""
@@ -112,3 +126,11 @@ def test_a_missing_build_is_a_usage_error(autopilot: str, variable: str, tmp_pat
     result = subprocess.run(interact_command("sitl-flight", autopilot), check=False, capture_output=True, text=True, timeout=60.0, env=env)
     assert result.returncode == 2
     assert variable in result.stderr.strip().splitlines()[-1]
+
+
+def test_the_twist_task_is_px4_s_in_the_open_scene() -> None:
+    """ArduPilot sends no ODOMETRY, and the move needs open air: both are usage errors (exit 2), before any build is looked for."""
+    for arguments in (("ardupilot", "--task", "twist"), ("px4", "--task", "twist", "--scene", "wall")):
+        result = subprocess.run(interact_command("sitl-flight", *arguments), check=False, capture_output=True, text=True, timeout=60.0)
+        assert result.returncode == 2
+        assert "twist task" in result.stderr
