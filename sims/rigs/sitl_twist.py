@@ -168,7 +168,7 @@ class TwistFigures:
     yaw_min_deg: float
     """Smallest |yaw| over the move (world ENU): far enough from 0 for a frame slip to show."""
     best_lag_ms: float
-    """The shift of the truth (−100…100 ms) that minimises the linear rms (negative: the estimate lags the truth)."""
+    """The shift of the truth (−300…300 ms) that minimises the linear rms (negative: the estimate lags the truth)."""
     samples: int
     matched_estimates: int
     """ODOMETRY with a LOCAL_POSITION_NED of the same millisecond."""
@@ -222,7 +222,7 @@ def twist_figures(client: ClientTwist, truth: TruthRecord, window: tuple[float, 
     matched = np.array([ms in client.estimate_velocities_world for ms in stamps], dtype=bool)
     estimate_world = np.array([client.estimate_velocities_world[ms] for ms in stamps[matched]]).reshape(-1, 3)
     errors = twists[:, :3] - true[:, :3]
-    lags = np.arange(-100, 101) * 1e-3
+    lags = np.arange(-300, 301) * 1e-3
     lag_rms = [rms_norm(twists[:, :3] - interpolate(truth_times, truth_twists[:, :3], times + lag)) for lag in lags] if len(times) else [math.nan]
     return TwistFigures(
         linear_rms_error_m_s=rms_norm(errors),
