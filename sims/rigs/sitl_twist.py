@@ -161,6 +161,9 @@ class TwistFigures:
     client_vs_estimate_rms_m_s: float
     """rms of |R_client v_client − v_LOCAL_POSITION_NED| (world) over the ODOMETRY and LOCAL_POSITION_NED of one
     millisecond: what the client adds to PX4's estimate."""
+    excess_over_estimator_m_s: float
+    """linear_rms_error_m_s − estimator_rms_error_m_s: against the truth, what the client's body twist is off beyond
+    PX4's own estimate (the estimate's attitude error alone moves it by ~|δR| |v|, about 1 mm/s here)."""
     frame_slip_rms_m_s: float
     """rms of |(R_true − I) v_true|: what a client that took the world velocity for the body's would add, on this flight."""
     true_peak_speed_m_s: float
@@ -184,6 +187,7 @@ TWIST_TARGETS = (
     reported("angular_rms_error_rad_s", "rad/s"),
     reported("estimator_rms_error_m_s", "m/s"),
     at_most("client_vs_estimate_rms_m_s", 0.001, "m/s"),
+    at_most("excess_over_estimator_m_s", 0.002, "m/s"),
     reported("frame_slip_rms_m_s", "m/s"),
     at_least("true_peak_speed_m_s", 0.25, "m/s"),
     at_least("yaw_min_deg", 45.0, "deg"),
@@ -222,14 +226,16 @@ def twist_figures(client: ClientTwist, truth: TruthRecord, window: tuple[float, 
     matched = np.array([ms in client.estimate_velocities_world for ms in stamps], dtype=bool)
     estimate_world = np.array([client.estimate_velocities_world[ms] for ms in stamps[matched]]).reshape(-1, 3)
     errors = twists[:, :3] - true[:, :3]
+    linear_rms, estimator_rms = rms_norm(errors), rms_norm(estimate_world - true_world[matched])
     lags = np.arange(-300, 301) * 1e-3
     lag_rms = [rms_norm(twists[:, :3] - interpolate(truth_times, truth_twists[:, :3], times + lag)) for lag in lags] if len(times) else [math.nan]
     return TwistFigures(
-        linear_rms_error_m_s=rms_norm(errors),
+        linear_rms_error_m_s=linear_rms,
         linear_p99_error_m_s=float(np.percentile(np.linalg.norm(errors, axis=1), 99)) if len(errors) else math.nan,
         angular_rms_error_rad_s=rms_norm(twists[:, 3:] - true[:, 3:]),
-        estimator_rms_error_m_s=rms_norm(estimate_world - true_world[matched]),
+        estimator_rms_error_m_s=estimator_rms,
         client_vs_estimate_rms_m_s=rms_norm(client_world[matched] - estimate_world),
+        excess_over_estimator_m_s=linear_rms - estimator_rms,
         frame_slip_rms_m_s=rms_norm(true_world - true[:, :3]),
         true_peak_speed_m_s=float(np.max(np.linalg.norm(true[:, :3], axis=1))) if len(true) else math.nan,
         yaw_min_deg=float(np.degrees(np.min(np.abs(np.arctan2(R[:, 1, 0], R[:, 0, 0]))))) if len(R) else math.nan,

@@ -27,7 +27,7 @@ def _velocity_world(t: np.ndarray) -> np.ndarray:
     return 0.3 * np.sin(2 * math.pi * t / 8.0)[:, None] * direction
 
 
-def _flight(client_body_velocity, estimate_error_world=np.zeros(3), estimate_lag=0.0):
+def _flight(client_body_velocity, estimate_error_world=(0.0, 0.0, 0.0), estimate_lag=0.0):
     """Truth every 4 ms from 0 to 20 s; the client's ODOMETRY every 10 ms and LOCAL_POSITION_NED every 20 ms from
     2 to 18 s, the estimate being the truth ``estimate_lag`` s late plus ``estimate_error_world``; the client's body
     velocity is ``client_body_velocity(v_estimate_world)``."""
@@ -40,7 +40,7 @@ def _flight(client_body_velocity, estimate_error_world=np.zeros(3), estimate_lag
     client = ClientTwist()
     for k in range(200, 1800):
         t = k * 0.01
-        v_estimate = _velocity_world(np.array([t - estimate_lag]))[0] + estimate_error_world
+        v_estimate = _velocity_world(np.array([t - estimate_lag]))[0] + np.asarray(estimate_error_world)
         client.times.append(t)
         client.twists_body.append(np.concatenate((client_body_velocity(v_estimate), (0.0, 0.0, 0.01))))
         client.R_world_body.append(R_YAW)
@@ -64,6 +64,7 @@ def test_a_client_that_reads_the_frames_right_shows_only_the_estimator_s_error()
     assert figures.linear_rms_error_m_s == pytest.approx(np.linalg.norm(delta), rel=1e-9)
     assert figures.estimator_rms_error_m_s == pytest.approx(np.linalg.norm(delta), rel=1e-9)
     assert figures.client_vs_estimate_rms_m_s < 1e-12
+    assert abs(figures.excess_over_estimator_m_s) < 1e-9
     assert figures.angular_rms_error_rad_s < 1e-12
     assert figures.frame_slip_rms_m_s == pytest.approx(_slip_rms(np.array(client.times)), rel=1e-3)
     assert figures.yaw_min_deg == pytest.approx(60.0)
@@ -86,7 +87,7 @@ def test_a_client_that_takes_the_world_velocity_for_the_body_s_fails() -> None:
     report = ScenarioReport("sitl-px4-twist")
     report.judge(figures, TWIST_TARGETS)
     assert not report.passed
-    assert not report.metric("client_vs_estimate_rms_m_s").ok
+    assert not report.metric("client_vs_estimate_rms_m_s").ok and not report.metric("excess_over_estimator_m_s").ok
 
 
 def test_an_estimate_30_ms_late_shows_as_the_best_lag() -> None:
