@@ -28,6 +28,7 @@ incoming packets), where pymavlink does not:
 from __future__ import annotations
 
 import collections
+import contextlib
 import hashlib
 import threading
 import time
@@ -39,7 +40,7 @@ from links.mavlink import dialect
 
 mavlink = dialect.load()
 
-from pymavlink import mavutil  # noqa: E402  (after the dialect set MAVLINK20)
+from pymavlink import mavutil
 
 SIGNING_EPOCH = 1420070400.0  # [s]: 2015-01-01 GMT in Unix time, the signing timestamps' origin
 SIGNING_UNIT = 1e-5  # [s]: one signing timestamp tick
@@ -255,6 +256,21 @@ class MavlinkEndpoint:
             self.unsigned_refused += 1
         return accepted
 
+    @contextlib.contextmanager
+    def one_datagram(self):
+        """A context whose messages, sent through :attr:`mav` (from its one thread), leave in one
+        write at its end: one UDP datagram (MAVLink 2 frames are self-delimiting; pymavlink and
+        MAVSDK parse every frame of a datagram), so the receiver wakes once for all of them."""
+        mav = self.connection.mav
+        frames: list[bytes] = []
+        mav.file = _Collector(frames)
+        try:
+            yield
+        finally:
+            mav.file = self.connection
+            if frames:
+                self.connection.write(b"".join(frames))
+
     def send(self, message) -> None:
         """Send a message built with the dialect's ``*_encode`` methods (thread-safe)."""
         with self._send_lock:
@@ -285,6 +301,13 @@ class MavlinkEndpoint:
 
     def close(self) -> None:
         self.connection.close()
+
+
+class _Collector:
+    """Stands for the connection as pymavlink's ``MAVLink.file``: keeps each frame written."""
+
+    def __init__(self, frames: list[bytes]) -> None:
+        self.write = frames.append
 
 
 def _is_noise_or_signature(message) -> bool:

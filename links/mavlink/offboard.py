@@ -223,7 +223,8 @@ class OffboardClient:
 
     def next_state(self, after: float, timeout: float = 2.0, *, spin: bool = False) -> Telemetry:
         """Wait for the pose and the tool wrench of one vehicle instant later than ``after``
-        (``spin``: busy-poll, for the lowest latency).
+        (``spin``: busy-poll, for the lowest latency); returns as soon as they are in, the messages
+        behind them unread until the next :meth:`poll` or wait.
 
         Raises:
             VehicleTimeout: if they do not arrive within ``timeout`` seconds of wall time.
@@ -234,7 +235,10 @@ class OffboardClient:
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 raise VehicleTimeout(f"state newer than t = {after:.3f} s", timeout)
-            self.poll(min(remaining, 0.05), spin=spin)
+            message = self.link.receive(min(remaining, 0.05), spin=spin)
+            if message is not None:  # one at a time: what follows the instant is left for the next read
+                self.absorb(message)
+            self._heartbeat_if_due()
         return t
 
     # ------------------------------------------------------------------ commands

@@ -243,6 +243,8 @@ class StandInVehicle:
         self._scene_every = decimation(1.0 / HEX_PERIOD)
         self.scene_recording = SceneRecording.of(recorder, self.sim.model, robot="airframe", rate_hz=1.0 / (HEX_PERIOD * self._scene_every))
         self._physics_ticks = 0
+        self._state: VehicleState | None = None
+        self._sample: Sample | None = None
 
     @property
     def time(self) -> float:
@@ -259,22 +261,35 @@ class StandInVehicle:
 
     # ---------------------------------------------------------------------------------- physics
 
+    def state(self) -> VehicleState:
+        """The plant's state at this instant, computed once: the telemetry of an instant and the
+        tick that starts from it read the same record."""
+        if self._state is None:
+            self._state = self.sim.state()
+        return self._state
+
+    def sample(self) -> Sample:
+        """What the rules read of this instant, computed once (:meth:`run` computes it after the
+        instant's telemetry is out, while the controller computes its next setpoint)."""
+        if self._sample is None:
+            state = self.state()
+            tool_force_world = state.T_world_body.rotation.dot(self.model.body.T_body_tool.rotation.dot(state.wrench_ext_tool[:3]))
+            self._sample = Sample(self.time, state.T_world_body, self.sim.on_floor(), float(state.twist_body[2]), tool_force_world)
+        return self._sample
+
     def tick(self) -> None:
         """One control period: the rules decide what the motors follow, physics steps."""
-        state = self.sim.state()
-        target = self.rules.update(self._sample(state))
+        state = self.state()
+        target = self.rules.update(self.sample())
         thrusts = np.zeros(self.model.rotor_count) if target is None else self._thrusts(target, state)
         self.thrust_command = thrusts
         self.sim.step(self.rotors.command(thrusts, state.thrusts), HEX_PERIOD)
+        self._state = self._sample = None  # a new instant
         if self.scene_recording is not None and self._physics_ticks % self._scene_every == 0:
             log_vehicle_scene(self.scene_recording, self.sim, self.model.allocation @ thrusts)
         self._physics_ticks += 1
         self.rules.auto_disarm(self.time)
         self._send_notices()
-
-    def _sample(self, state: VehicleState) -> Sample:
-        tool_force_world = state.T_world_body.rotation.dot(self.model.body.T_body_tool.rotation.dot(state.wrench_ext_tool[:3]))
-        return Sample(self.time, state.T_world_body, self.sim.on_floor(), float(state.twist_body[2]), tool_force_world)
 
     def _thrusts(self, target: Setpoint, state: VehicleState) -> np.ndarray:
         """Rotor thrusts [N] for a setpoint: given, or allocated from the body wrench it asks for."""
@@ -411,7 +426,7 @@ class StandInVehicle:
             self._status(_SEVERITY[notice.severity], notice.text)
 
     def _snapshot(self) -> Snapshot:
-        return Snapshot(self.sim.state(), time=self.time, rules=self.rules, custom_mode=self.custom_mode, model=self.model, sensors=self.sensors)
+        return Snapshot(self.state(), time=self.time, rules=self.rules, custom_mode=self.custom_mode, model=self.model, sensors=self.sensors)
 
     # ---------------------------------------------------------------------------------- run
 
@@ -462,6 +477,7 @@ class StandInVehicle:
     def _step_and_report(self) -> None:
         self.tick()
         self.telemetry.send_due()
+        self.sample()  # the next tick's reading of this instant, off the round trip
 
     def close(self) -> None:
         self.link.close()

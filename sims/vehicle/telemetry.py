@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -17,6 +17,7 @@ import pinocchio as pin
 from interaction.spatial import yaw_of
 from links.mavlink import frames
 from links.mavlink.endpoint import MavlinkEndpoint, mavlink
+from links.mavlink.fixed_frame import FixedFrame
 from platforms.hexarotor import HexarotorModel
 from sims.plants.hexarotor import VehicleState
 from sims.plants.hexarotor_sensors import HOME, HexSensors, SensorReading, geodetic
@@ -37,11 +38,11 @@ class Snapshot:
 
     @property
     def time_boot_ms(self) -> int:
-        return int(round(self.time * 1e3))
+        return round(self.time * 1e3)
 
     @property
     def time_usec(self) -> int:
-        return int(round(self.time * 1e6))
+        return round(self.time * 1e6)
 
     @functools.cached_property
     def reading(self) -> SensorReading:
@@ -111,12 +112,18 @@ def _local_position_ned(mav, s: Snapshot) -> None:
     mav.local_position_ned_send(s.time_boot_ms, *s.position_ned, *s.velocity_ned)
 
 
+ODOMETRY = FixedFrame(mavlink.MAVLink_odometry_message)
+TOOL_WRENCH = FixedFrame(mavlink.MAVLink_tool_wrench_message)
+_UNKNOWN_COVARIANCES = (math.nan,) * 42  # pose_covariance[21], velocity_covariance[21]: NaN in the first entry is "unknown"
+_ODOMETRY_TAIL = (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_NED, 0, mavlink.MAV_ESTIMATOR_TYPE_AUTOPILOT, 100)  # frame_id, child_frame_id, reset_counter, estimator_type, quality
+
+
 def _odometry(mav, s: Snapshot) -> None:
     """As PX4 v1.16 fills it from EKF2's odometry (streams/ODOMETRY.hpp): pose in local NED
     (``frame_id`` LOCAL_NED), velocity in local NED too (``child_frame_id`` LOCAL_NED, EKF2's
-    velocity frame), body rates FRD."""
-    covariance = [math.nan] * 21
-    mav.odometry_send(s.time_usec, mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_LOCAL_NED, *s.position_ned, s.q, *s.velocity_ned, *s.rates_frd, covariance, covariance, 0, mavlink.MAV_ESTIMATOR_TYPE_AUTOPILOT, 100)
+    velocity frame), body rates FRD. Sent every lockstep tick: packed as one struct (wire order:
+    time, position, q, velocity, rates, covariances, then the 1-byte fields)."""
+    ODOMETRY.send(mav, s.time_usec, *s.position_ned.tolist(), *s.q.tolist(), *s.velocity_ned.tolist(), *s.rates_frd.tolist(), *_UNKNOWN_COVARIANCES, *_ODOMETRY_TAIL)
 
 
 def _home_position(mav, s: Snapshot) -> None:
@@ -139,14 +146,14 @@ def _global_position_int(mav, s: Snapshot) -> None:
     r = s.reading
     heading = math.degrees(yaw_of(s.R_ned))
     relative_alt_mm = int(s.state.T_world_body.translation[2] * 1e3)
-    mav.global_position_int_send(s.time_boot_ms, int(round(r.latitude * 1e7)), int(round(r.longitude * 1e7)), int(r.altitude_amsl * 1e3), relative_alt_mm, *(int(round(v * 100)) for v in r.velocity_ned), _centidegrees(heading))
+    mav.global_position_int_send(s.time_boot_ms, round(r.latitude * 1e7), round(r.longitude * 1e7), int(r.altitude_amsl * 1e3), relative_alt_mm, *(round(v * 100) for v in r.velocity_ned), _centidegrees(heading))
 
 
 def _gps_raw_int(mav, s: Snapshot) -> None:
     r = s.reading
     speed = float(np.hypot(r.gps_velocity_ned[0], r.gps_velocity_ned[1]))
     course = math.degrees(math.atan2(r.gps_velocity_ned[1], r.gps_velocity_ned[0]))
-    mav.gps_raw_int_send(s.time_usec, mavlink.GPS_FIX_TYPE_3D_FIX, int(round(r.latitude * 1e7)), int(round(r.longitude * 1e7)), int(r.altitude_amsl * 1e3), 80, 120, int(speed * 100), _centidegrees(course), 12)
+    mav.gps_raw_int_send(s.time_usec, mavlink.GPS_FIX_TYPE_3D_FIX, round(r.latitude * 1e7), round(r.longitude * 1e7), int(r.altitude_amsl * 1e3), 80, 120, int(speed * 100), _centidegrees(course), 12)
 
 
 def _actuator_output_status(mav, s: Snapshot) -> None:
@@ -159,7 +166,7 @@ def _tool_wrench(mav, s: Snapshot) -> None:
     """The F/T wrench (about the tip, tip axes) re-expressed in body axes, still about the tip, FRD."""
     R_body_tool = s.model.body.T_body_tool.rotation
     force_body, torque_body = R_body_tool.dot(s.state.wrench_ext_tool[:3]), R_body_tool.dot(s.state.wrench_ext_tool[3:])
-    mav.tool_wrench_send(s.time_usec, frames.body_to_frd(force_body), frames.body_to_frd(torque_body))
+    TOOL_WRENCH.send(mav, s.time_usec, *frames.body_to_frd(force_body).tolist(), *frames.body_to_frd(torque_body).tolist())
 
 
 def _autopilot_version(mav, s: Snapshot) -> None:
@@ -213,7 +220,7 @@ class Telemetry:
 
     def _periods(self, interval: float) -> int:
         """An interval [s] in whole control periods (at least one)."""
-        return max(1, int(round(interval / self.period)))
+        return max(1, round(interval / self.period))
 
     def restart(self) -> None:
         """Start the schedule over: this tick is tick 0, when every stream is due."""
@@ -221,15 +228,20 @@ class Telemetry:
 
     def send_due(self) -> None:
         """One tick: send every stream whose period has come round, the most frequent first (a
-        lockstep controller waits for its per-tick state, not for the status messages)."""
-        snapshot = None
-        tick = self._tick
+        lockstep controller waits for its per-tick state, not for the status messages). The streams
+        sent every tick (ODOMETRY and TOOL_WRENCH in lockstep) leave together in one datagram, so
+        a controller wakes once for its instant; the others follow, one datagram each."""
+        due = [name for name, every in sorted(self._every.items(), key=lambda item: item[1] or 1 << 30) if every is not None and self._tick % every == 0]
         self._tick += 1
-        for name, every in sorted(self._every.items(), key=lambda item: item[1] or 1 << 30):
-            if every is None or tick % every:
-                continue
-            snapshot = snapshot or self.snapshot()
-            STREAMS[name].encode(self.link.mav, snapshot)
+        if not due:
+            return
+        snapshot, mav = self.snapshot(), self.link.mav
+        every_tick = [name for name in due if self._every[name] == 1]
+        with self.link.one_datagram():
+            for name in every_tick:
+                STREAMS[name].encode(mav, snapshot)
+        for name in due[len(every_tick):]:
+            STREAMS[name].encode(mav, snapshot)
 
     def send_once(self, message_id: int) -> bool:
         """REQUEST_MESSAGE: send ``message_id`` now; False if the vehicle has no such message."""
@@ -263,4 +275,4 @@ def message_name(message_id: int) -> str | None:
 
 def _centidegrees(degrees: float) -> int:
     """An angle as MAVLink's 0..35999 cdeg."""
-    return int(round(degrees * 100)) % 36000
+    return round(degrees * 100) % 36000
