@@ -1,6 +1,6 @@
 """MAVLink link benchmarks against the stand-in vehicle in its own process, UDP loopback.
 
-    python benchmarks/mavlink_link.py [--rate 250] [--duration 10] [--blocks 5] [--stress 2] [--sched-fifo 50] [--loss-rate 500] [--loss-duration 60]
+    python benchmarks/mavlink_link.py [--rate 250] [--duration 10] [--blocks 5] [--stress 2] [--sched-fifo 50] [--loss-rate 500] [--loss-duration 60] [--stages N]
 
 Round trip: the controller sends a BODY_WRENCH_SETPOINT (hover wrench); the vehicle, in lockstep,
 applies it for one 2 ms step and sends the ODOMETRY and TOOL_WRENCH of the new instant; the
@@ -18,6 +18,13 @@ between them falls on both; quiet first, then with ``--stress N`` CPU-bound back
 Loss: setpoints paced at ``--loss-rate`` Hz for ``--loss-duration`` s under the fifo scheduling
 (quiet); every setpoint must produce its own new instant (a lost setpoint or a lost reply shows as
 a setpoint without its instant). Prints medians and percentiles as JSON.
+
+Stages (``--stages N``: N round trips first, before the rest): the same round trip with both ends in
+this process and thread (a :class:`~sims.vehicle.stand_in.StandInVehicle` stepped by hand, the
+client on loopback), paced at ``--rate``, each stage's CPU time (``thread_time``: time on a core,
+not the waits for one, so a loaded host disturbs it little) and wall time: the client's pack and
+send, the vehicle's receive and parse, its checks and rules (validate), its physics step and F/T
+read-out (tick), its telemetry (the instant's views, pack, send), the client's receive and parse.
 """
 
 from __future__ import annotations
@@ -36,6 +43,7 @@ from platforms.hexarotor import HexarotorModel
 from sims.rigs.offboard import vehicle_process
 from sims.tooling.ports import free_port
 from sims.tooling.processes import cpu_stress
+from sims.vehicle.stand_in import StandInVehicle
 
 ARMS = ("ordinary", "fifo")
 """The scheduling compared: SCHED_OTHER (before) and SCHED_FIFO (after)."""
@@ -66,11 +74,84 @@ def _paced(client: OffboardClient, wrench: np.ndarray, rate: float, duration: fl
     return round_trips, sent, received
 
 
+STAGES = ("client_send", "vehicle_receive", "vehicle_validate", "vehicle_tick", "vehicle_telemetry", "client_receive")
+"""A lockstep round trip's stages, in order (see the module docstring)."""
+
+
+def _stages(count: int, rate: float) -> dict[str, dict[str, float]]:
+    """``count`` round trips with both ends here; each stage's CPU and wall time, p50 and p99 [µs]
+    (the first tenth dropped as warm-up)."""
+    port = free_port()
+    vehicle = StandInVehicle(f"udpin:127.0.0.1:{port}", lockstep=True, scene="open")
+    client = OffboardClient(f"udpout:127.0.0.1:{port}")
+    try:
+        client.send_body_wrench(np.zeros(6))  # the vehicle's first peer; its first setpoint starts the physics
+        _vehicle_step(vehicle, client.telemetry.time)
+        for message_id in (mavlink.MAVLINK_MSG_ID_ODOMETRY, mavlink.MAVLINK_MSG_ID_TOOL_WRENCH):
+            vehicle.telemetry.set_interval(message_id, 2000)  # every tick, as a lockstep controller asks
+        cpu, wall = np.zeros((count, len(STAGES))), np.zeros((count, len(STAGES)))
+        wrench, period = np.zeros(6), 1.0 / rate
+        for k in range(count):
+            client.poll()  # the last instant's other messages: outside the round trip, as in a controller's idle time
+            marks = [(time.thread_time_ns(), time.perf_counter_ns())]
+            client.send_body_wrench(wrench)
+            marks.append((time.thread_time_ns(), time.perf_counter_ns()))
+            marks += _vehicle_step(vehicle, client.telemetry.time)
+            client.next_state(after=client.telemetry.time, timeout=1.0)
+            marks.append((time.thread_time_ns(), time.perf_counter_ns()))
+            stamps = np.array(marks, dtype=float) / 1e3
+            cpu[k], wall[k] = np.diff(stamps[:, 0]), np.diff(stamps[:, 1])
+            time.sleep(max(0.0, period - (stamps[-1, 1] - stamps[0, 1]) * 1e-6))
+    finally:
+        client.close()
+        vehicle.close()
+    kept = slice(count // 10, None)
+    result = {name: {"cpu_p50_us": float(np.percentile(cpu[kept, i], 50)), "cpu_p99_us": float(np.percentile(cpu[kept, i], 99)), "wall_p50_us": float(np.percentile(wall[kept, i], 50))} for i, name in enumerate(STAGES)}
+    total_cpu, total_wall = cpu[kept].sum(axis=1), wall[kept].sum(axis=1)
+    result["round_trip"] = {"cpu_p50_us": float(np.percentile(total_cpu, 50)), "cpu_p99_us": float(np.percentile(total_cpu, 99)), "wall_p50_us": float(np.percentile(total_wall, 50))}
+    return result
+
+
+def _vehicle_step(vehicle: StandInVehicle, after: float) -> list[tuple[int, int]]:
+    """What :meth:`StandInVehicle.run` does with one setpoint, timed: (thread, wall) ns after its
+    receive, its checks, its tick and its telemetry."""
+    marks = []
+    while True:
+        message = vehicle.link.receive(1.0)
+        if message is None:
+            raise TimeoutError("no setpoint reached the vehicle")
+        if message.get_type() == "BODY_WRENCH_SETPOINT":
+            break
+        vehicle.handle(message)  # a heartbeat: not part of the round trip's stages
+    marks.append((time.thread_time_ns(), time.perf_counter_ns()))
+    vehicle.handle(message)
+    vehicle.release()
+    marks.append((time.thread_time_ns(), time.perf_counter_ns()))
+    vehicle.tick()
+    marks.append((time.thread_time_ns(), time.perf_counter_ns()))
+    vehicle.telemetry.send_due()
+    marks.append((time.thread_time_ns(), time.perf_counter_ns()))
+    vehicle.sample()
+    return marks
+
+
+def _threads(pid: int) -> list[int]:
+    """The thread ids of process ``pid`` (0: this one)."""
+    return sorted(int(tid) for tid in os.listdir(f"/proc/{pid or os.getpid()}/task"))
+
+
 def _set_policy(pid: int, fifo_priority: int | None) -> None:
-    """Put process ``pid`` (0: this one; its main thread) under SCHED_FIFO at ``fifo_priority``, or
+    """Put every thread of process ``pid`` (0: this one) under SCHED_FIFO at ``fifo_priority``, or
     back under SCHED_OTHER for None."""
     policy, priority = (os.SCHED_OTHER, 0) if fifo_priority is None else (os.SCHED_FIFO, fifo_priority)
-    os.sched_setscheduler(pid, policy, os.sched_param(priority))
+    for tid in _threads(pid):
+        os.sched_setscheduler(tid, policy, os.sched_param(priority))
+
+
+def _policies(pid: int) -> list[str]:
+    """Each thread's scheduling, e.g. ``"FIFO 50"``, ``"OTHER"``."""
+    names = {os.SCHED_FIFO: "FIFO", os.SCHED_OTHER: "OTHER", os.SCHED_RR: "RR"}
+    return [f"{names.get(os.sched_getscheduler(tid), '?')} {os.sched_getparam(tid).sched_priority}".replace("OTHER 0", "OTHER") for tid in _threads(pid)]
 
 
 def _summary(trips: list[float]) -> dict[str, float]:
@@ -90,11 +171,15 @@ def main() -> None:
     parser.add_argument("--loss-duration", type=float, default=60.0)
     parser.add_argument("--pin", action=argparse.BooleanOptionalAction, default=True, help="pin controller and vehicle to separate cores")
     parser.add_argument("--pacing", choices=("spin", "sleep"), default="spin", help="how the controller waits in the ordinary arm, between setpoints and for the reply (sleep lets the cores idle: slower wake-ups on a VM)")
+    parser.add_argument("--stages", type=int, default=0, choices=range(100001), metavar="N", help="first time each stage of N round trips with both ends in this process (0-100000; 0: not)")
     args = parser.parse_args()
     for name, value in (("--rate", args.rate), ("--duration", args.duration), ("--loss-rate", args.loss_rate), ("--loss-duration", args.loss_duration)):
         if not (math.isfinite(value) and value > 0):
             parser.error(f"{name} must be a finite number > 0, got {value}")
     model = HexarotorModel.load()
+    stages = _stages(args.stages, args.rate) if args.stages else None
+    if stages is not None:
+        print("stages (CPU p50 / p99 µs): " + ", ".join(f"{name} {value['cpu_p50_us']:.0f} / {value['cpu_p99_us']:.0f}" for name, value in stages.items()))
     port = free_port()
     conditions = (0, args.stress) if args.stress else (0,)
     wall = len(conditions) * len(ARMS) * args.duration + args.loss_duration + 60.0
@@ -128,12 +213,15 @@ def main() -> None:
                 print(f"{condition} (load {load_before:.2f} → {load_after:.2f}): " + ", ".join(f"{arm} p50 {results[condition][arm]['p50_us'] / 1e3:.2f} ms p99 {results[condition][arm]['p99_us'] / 1e3:.2f} ms" for arm in ARMS))
             for pid in (0, process.pid):
                 _set_policy(pid, args.sched_fifo)
+            results["threads_under_fifo"] = {"vehicle": _policies(process.pid), "controller": _policies(0)}
             _, sent, received = _paced(client, wrench, args.loss_rate, args.loss_duration, False)
         finally:
             _set_policy(0, None)
             client.close()
     results["loss"] = {"rate_hz": args.loss_rate, "duration_s": args.loss_duration, "setpoints_sent": sent, "instants_received": received, "lost": sent - received}
     results["rotors"] = model.rotor_count
+    if stages is not None:
+        results["stages"] = stages
     print(json.dumps(results))
 
 

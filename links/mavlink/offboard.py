@@ -188,18 +188,20 @@ class OffboardClient:
         LOCAL_NED, rotated into the body here with the message's own attitude); body rates FRD.
         Anything else, or a value that is not finite, is dropped and counted."""
         t = self.telemetry
-        position, velocity, rates = np.array((m.x, m.y, m.z)), np.array((m.vx, m.vy, m.vz)), np.array((m.rollspeed, m.pitchspeed, m.yawspeed))
+        values = np.array((m.x, m.y, m.z, m.vx, m.vy, m.vz, m.rollspeed, m.pitchspeed, m.yawspeed))  # position, velocity, rates
         try:
             R = frames.rotation_from_ned_frd(frames.rotation_from_wxyz(np.asarray(m.q)))  # NaN q: MAVLink's "invalid"
         except ValueError:
             R = None
         known_frames = m.frame_id == mavlink.MAV_FRAME_LOCAL_NED and m.child_frame_id in (mavlink.MAV_FRAME_LOCAL_NED, mavlink.MAV_FRAME_BODY_FRD)
-        if R is None or not known_frames or not np.all(np.isfinite(np.concatenate((position, velocity, rates)))):
+        if R is None or not known_frames or not np.isfinite(values).all():
             self.invalid_messages += 1  # keep the last valid state; a law never sees NaN (or a guessed frame) from here
             return
-        velocity_body = frames.frd_to_body(velocity) if m.child_frame_id == mavlink.MAV_FRAME_BODY_FRD else frames.ned_to_body(velocity, R)
-        t.T_world_body = pin.SE3(R, frames.ned_to_world(position) + self.origin_world)
-        t.twist_body = np.concatenate((velocity_body, frames.frd_to_body(rates)))
+        velocity_body = frames.frd_to_body(values[3:6]) if m.child_frame_id == mavlink.MAV_FRAME_BODY_FRD else frames.ned_to_body(values[3:6], R)
+        twist_body = np.empty(6)
+        twist_body[:3], twist_body[3:] = velocity_body, frames.frd_to_body(values[6:])
+        t.T_world_body = pin.SE3(R, frames.ned_to_world(values[:3]) + self.origin_world)
+        t.twist_body = twist_body
         t.time = m.time_usec * 1e-6
 
     def _heartbeat_if_due(self) -> None:

@@ -448,9 +448,7 @@ class StandInVehicle:
             if message is None and time.monotonic() < next_tick:
                 continue  # woke early (spin, or to look at the stop flag): not yet the clock's tick
             if message is not None and self._handle_safely(message) and self.lockstep:
-                if self._held:  # the first setpoint: the simulation starts, from the settled state at t = 0,
-                    self._held = False  # and the telemetry schedule with it (however long the connection took)
-                    self.telemetry.restart()
+                self.release()
                 self._step_and_report()
                 next_tick = time.monotonic() + LOCKSTEP_GRACE
             elif time.monotonic() >= next_tick:  # the clock's own tick (a stream of other messages cannot stop it)
@@ -460,6 +458,13 @@ class StandInVehicle:
                     self.clock_ticks += 1
                     self._step_and_report()
                 next_tick = max(next_tick + HEX_PERIOD, time.monotonic() - 0.05)  # late: catch up, but no long burst
+
+    def release(self) -> None:
+        """Lockstep: let the physics start, from the settled state at t = 0, and the telemetry
+        schedule with it (what the first setpoint does, however long the connection took)."""
+        if self._held:
+            self._held = False
+            self.telemetry.restart()
 
     def _handle_safely(self, message) -> bool:
         """:meth:`handle`, with any failure on a message reported and counted, never fatal."""

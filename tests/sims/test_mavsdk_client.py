@@ -23,6 +23,8 @@ from mavsdk.plugins.offboard import Attitude, Offboard, PositionNedYaw, Velocity
 from mavsdk.plugins.param import Param  # noqa: E402
 from mavsdk.plugins.telemetry import FlightMode, LandedState, Telemetry  # noqa: E402
 
+from links.mavlink import frames  # noqa: E402
+from links.mavlink.endpoint import mavlink  # noqa: E402
 from sims.tooling.ports import free_port  # noqa: E402
 from sims.vehicle.stand_in import StandInVehicle  # noqa: E402
 
@@ -32,9 +34,9 @@ pytestmark = [pytest.mark.slow, pytest.mark.network, pytest.mark.process]
 class App:
     """A stand-in vehicle in a thread and a MAVSDK instance connected to it; :meth:`close` stops both."""
 
-    def __init__(self) -> None:
+    def __init__(self, **vehicle_options) -> None:
         port = free_port()
-        self.vehicle = StandInVehicle(f"udpout:127.0.0.1:{port}")
+        self.vehicle = StandInVehicle(f"udpout:127.0.0.1:{port}", **vehicle_options)
         self.thread = threading.Thread(target=self.vehicle.run, kwargs={"max_wall_time": 90.0}, daemon=True)
         self.thread.start()
         self.mavsdk = mavsdk.Mavsdk(mavsdk.Configuration.create_with_component_type(mavsdk.ComponentType.GROUND_STATION))
@@ -145,3 +147,24 @@ def test_arm_takeoff_offboard_land_disarm(app) -> None:
     app.action.disarm()
     app.wait(lambda: not app.telemetry.armed(), 2.0, "disarmed")
     assert not math.isnan(airborne)
+
+
+def test_signed_per_tick_odometry_packed_by_the_vehicle_is_what_mavsdk_reports() -> None:
+    """ODOMETRY as the vehicle packs it itself (:mod:`links.mavlink.fixed_frame`), signed, every tick,
+    in one datagram with TOOL_WRENCH (a message MAVSDK does not know): MAVSDK's odometry is the
+    vehicle's pose at rest, position and attitude in local NED."""
+    app = App(signing_key=bytes(range(32)))
+    try:
+        for message_id in (mavlink.MAVLINK_MSG_ID_ODOMETRY, mavlink.MAVLINK_MSG_ID_TOOL_WRENCH):
+            app.vehicle.telemetry.set_interval(message_id, 2000)
+        received = []
+        app.telemetry.subscribe_odometry(lambda odometry, _: received.append(odometry))
+        app.wait(lambda: len(received) >= 50, 5.0, "50 ODOMETRY messages")
+        T = app.vehicle.sim.T_world_body  # at rest on the ground: the pose of every message
+        odometry = received[-1]
+        position = odometry.position_body
+        np.testing.assert_allclose((position.x_m, position.y_m, position.z_m), frames.world_to_ned(T.translation), atol=1e-5)
+        q = odometry.q
+        np.testing.assert_allclose((q.w, q.x, q.y, q.z), frames.quaternion_wxyz(frames.rotation_to_ned_frd(T.rotation)), atol=1e-6)
+    finally:
+        app.close()
