@@ -7,12 +7,12 @@ applies it for one 2 ms step and sends the ODOMETRY and TOOL_WRENCH of the new i
 time from send to the arrival of both is one setpoint → actuation → telemetry round trip.
 Setpoints are paced at ``--rate`` Hz of wall time.
 
-Scheduling, A/B in one run: "ordinary" (both processes under SCHED_OTHER, the controller pacing as
-``--pacing`` says; what the link ran under before ``interact vehicle --sched-fifo``) against
-"fifo" (both under SCHED_FIFO ``--sched-fifo``, the controller sleeping between setpoints: a
-busy wait under SCHED_FIFO would hold its core against every other process). The two alternate
-in ``--blocks`` blocks of ``--duration / --blocks`` s each, so a change of the host's load
-between them falls on both; quiet first, then with ``--stress N`` CPU-bound background processes
+Scheduling, A/B/C in one run: "ordinary" (both processes under SCHED_OTHER, the controller pacing as
+``--pacing`` says; what the link ran under before ``interact vehicle --sched-fifo``), "fifo" (both
+under SCHED_FIFO ``--sched-fifo``, one core each, the controller sleeping between setpoints: a
+busy wait under SCHED_FIFO would hold its core against every other process) and "fifo_one_core"
+(:data:`ARMS`). They alternate in ``--blocks`` blocks of ``--duration / --blocks`` s each, so a
+change of the host's load between them falls on all; quiet first, then with ``--stress N`` CPU-bound background processes
 (:func:`sims.tooling.processes.cpu_stress`). The load average is printed with each condition.
 
 Loss: setpoints paced at ``--loss-rate`` Hz for ``--loss-duration`` s under the fifo scheduling
@@ -45,8 +45,12 @@ from sims.tooling.ports import free_port
 from sims.tooling.processes import cpu_stress
 from sims.vehicle.stand_in import StandInVehicle
 
-ARMS = ("ordinary", "fifo")
-"""The scheduling compared: SCHED_OTHER (before) and SCHED_FIFO (after)."""
+ARMS = ("ordinary", "fifo", "fifo_one_core")
+"""The scheduling compared: SCHED_OTHER, one core each (before); SCHED_FIFO, one core each; SCHED_FIFO
+with both on the vehicle's core, the controller one priority above the vehicle. In lockstep the two
+alternate (one waits while the other computes), so one core serves both; no wake-up has to cross to
+a core that went idle (hundreds of µs on a virtual machine), and the higher priority lets the
+controller read its instant before the vehicle sends its slower streams."""
 
 
 def _paced(client: OffboardClient, wrench: np.ndarray, rate: float, duration: float, spin: bool) -> tuple[list[float], int, int]:
@@ -166,7 +170,7 @@ def main() -> None:
     parser.add_argument("--duration", type=float, default=10.0, help="seconds of round trips per scheduling and condition")
     parser.add_argument("--blocks", type=int, default=5, choices=range(1, 101), metavar="N", help="alternate the schedulings in N blocks (1-100)")
     parser.add_argument("--stress", type=int, default=2, choices=range(33), metavar="N", help="then again with N (0-32; 0: quiet only) CPU-bound background processes")
-    parser.add_argument("--sched-fifo", type=int, default=50, choices=range(1, 100), metavar="PRIORITY", help="the fifo arm's SCHED_FIFO priority (1-99)")
+    parser.add_argument("--sched-fifo", type=int, default=50, choices=range(1, 99), metavar="PRIORITY", help="the fifo arms' SCHED_FIFO priority (1-98; the one-core arm's controller takes one more)")
     parser.add_argument("--loss-rate", type=float, default=500.0)
     parser.add_argument("--loss-duration", type=float, default=60.0)
     parser.add_argument("--pin", action=argparse.BooleanOptionalAction, default=True, help="pin controller and vehicle to separate cores")
@@ -185,10 +189,11 @@ def main() -> None:
     wall = len(conditions) * len(ARMS) * args.duration + args.loss_duration + 60.0
     results: dict = {"rate_hz": args.rate, "pinned": args.pin, "ordinary_pacing": args.pacing, "sched_fifo": args.sched_fifo}
     with vehicle_process(port, scene="open", lockstep=True, max_wall_time=wall) as process:
-        if args.pin and len(os.sched_getaffinity(0)) >= 2:  # one core each: no migrations between them
-            cores = sorted(os.sched_getaffinity(0))
-            os.sched_setaffinity(0, {cores[0]})
-            os.sched_setaffinity(process.pid, {cores[1]})
+        cores = sorted(os.sched_getaffinity(0))
+        separate = ({cores[0]}, {cores[1]}) if args.pin and len(cores) >= 2 else (set(cores), set(cores))  # one core each: no migrations between them
+        placement = {"ordinary": separate, "fifo": separate, "fifo_one_core": ({cores[-1]}, {cores[-1]})}  # (controller, vehicle)
+        priorities = {"ordinary": (None, None), "fifo": (args.sched_fifo, args.sched_fifo), "fifo_one_core": (args.sched_fifo + 1, args.sched_fifo)}
+        results["arms"] = {arm: {"controller": {"cpus": sorted(placement[arm][0]), "sched_fifo": priorities[arm][0]}, "vehicle": {"cpus": sorted(placement[arm][1]), "sched_fifo": priorities[arm][1]}} for arm in ARMS}
         client = OffboardClient(f"udpout:127.0.0.1:{port}")
         try:
             client.connect(timeout=20.0)
@@ -196,22 +201,23 @@ def main() -> None:
                 client.set_message_interval(message_id, 0.002)
             client.next_state(after=-math.inf)
             wrench = np.zeros(6)  # disarmed: the vehicle stays on the ground; the link does the same work
-            fifo = {"ordinary": None, "fifo": args.sched_fifo}
             for stress in conditions:
                 trips: dict[str, list[float]] = {arm: [] for arm in ARMS}
                 with cpu_stress(stress):
                     load_before = os.getloadavg()[0]
                     for _ in range(args.blocks):
                         for arm in ARMS:
-                            for pid in (0, process.pid):
-                                _set_policy(pid, fifo[arm])
+                            for pid, cpus, priority in zip((0, process.pid), placement[arm], priorities[arm]):
+                                os.sched_setaffinity(pid, cpus)
+                                _set_policy(pid, priority)
                             spin = arm == "ordinary" and args.pacing == "spin"
                             trips[arm] += _paced(client, wrench, args.rate, args.duration / args.blocks, spin)[0]
                     load_after = os.getloadavg()[0]
                 condition = f"stress {stress}" if stress else "quiet"
                 results[condition] = {"load_1min": [round(load_before, 2), round(load_after, 2)]} | {arm: _summary(trips[arm]) for arm in ARMS}
                 print(f"{condition} (load {load_before:.2f} → {load_after:.2f}): " + ", ".join(f"{arm} p50 {results[condition][arm]['p50_us'] / 1e3:.2f} ms p99 {results[condition][arm]['p99_us'] / 1e3:.2f} ms" for arm in ARMS))
-            for pid in (0, process.pid):
+            for pid, cpus in zip((0, process.pid), placement["fifo"]):
+                os.sched_setaffinity(pid, cpus)
                 _set_policy(pid, args.sched_fifo)
             results["threads_under_fifo"] = {"vehicle": _policies(process.pid), "controller": _policies(0)}
             _, sent, received = _paced(client, wrench, args.loss_rate, args.loss_duration, False)
