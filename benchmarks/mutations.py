@@ -172,8 +172,15 @@ MUTATIONS = (
     Mutation(
         "MAVLink: odometry's body rates kept in FRD (not turned to FLU)",
         "links/mavlink/offboard.py",
-        "velocity_body, frames.frd_to_body(rates)",
-        "velocity_body, rates",
+        "velocity_body, frames.frd_to_body(values[6:])",
+        "velocity_body, values[6:]",
+        ("hex-mavlink-wall",),
+    ),
+    Mutation(
+        "MAVLink: the vehicle's own TOOL_WRENCH frame with the torque where the force goes",
+        "sims/vehicle/telemetry.py",
+        "*frames.body_to_frd(force_body).tolist(), *frames.body_to_frd(torque_body).tolist()",
+        "*frames.body_to_frd(torque_body).tolist(), *frames.body_to_frd(force_body).tolist()",
         ("hex-mavlink-wall",),
     ),
     Mutation(
