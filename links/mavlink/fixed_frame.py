@@ -46,7 +46,8 @@ class FixedFrame:
         in wire order (:attr:`payload`).
 
         Raises:
-            struct.error: a value the field's type cannot hold.
+            struct.error, OverflowError: a value the field's type cannot hold (as pymavlink's own
+                packing raises them).
         """
         mav.send(_Packed(self, self.payload.pack(*wire_values)))
 
