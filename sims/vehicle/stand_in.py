@@ -243,6 +243,8 @@ class StandInVehicle:
         self._scene_every = decimation(1.0 / HEX_PERIOD)
         self.scene_recording = SceneRecording.of(recorder, self.sim.model, robot="airframe", rate_hz=1.0 / (HEX_PERIOD * self._scene_every))
         self._physics_ticks = 0
+        self._state: VehicleState | None = None
+        self._sample: Sample | None = None
 
     @property
     def time(self) -> float:
@@ -259,22 +261,35 @@ class StandInVehicle:
 
     # ---------------------------------------------------------------------------------- physics
 
+    def state(self) -> VehicleState:
+        """The plant's state at this instant, computed once: the telemetry of an instant and the
+        tick that starts from it read the same record."""
+        if self._state is None:
+            self._state = self.sim.state()
+        return self._state
+
+    def sample(self) -> Sample:
+        """What the rules read of this instant, computed once (:meth:`run` computes it after the
+        instant's telemetry is out, while the controller computes its next setpoint)."""
+        if self._sample is None:
+            state = self.state()
+            tool_force_world = state.T_world_body.rotation.dot(self.model.body.T_body_tool.rotation.dot(state.wrench_ext_tool[:3]))
+            self._sample = Sample(self.time, state.T_world_body, self.sim.on_floor(), float(state.twist_body[2]), tool_force_world)
+        return self._sample
+
     def tick(self) -> None:
         """One control period: the rules decide what the motors follow, physics steps."""
-        state = self.sim.state()
-        target = self.rules.update(self._sample(state))
+        state = self.state()
+        target = self.rules.update(self.sample())
         thrusts = np.zeros(self.model.rotor_count) if target is None else self._thrusts(target, state)
         self.thrust_command = thrusts
         self.sim.step(self.rotors.command(thrusts, state.thrusts), HEX_PERIOD)
+        self._state = self._sample = None  # a new instant
         if self.scene_recording is not None and self._physics_ticks % self._scene_every == 0:
             log_vehicle_scene(self.scene_recording, self.sim, self.model.allocation @ thrusts)
         self._physics_ticks += 1
         self.rules.auto_disarm(self.time)
         self._send_notices()
-
-    def _sample(self, state: VehicleState) -> Sample:
-        tool_force_world = state.T_world_body.rotation.dot(self.model.body.T_body_tool.rotation.dot(state.wrench_ext_tool[:3]))
-        return Sample(self.time, state.T_world_body, self.sim.on_floor(), float(state.twist_body[2]), tool_force_world)
 
     def _thrusts(self, target: Setpoint, state: VehicleState) -> np.ndarray:
         """Rotor thrusts [N] for a setpoint: given, or allocated from the body wrench it asks for."""
@@ -411,7 +426,7 @@ class StandInVehicle:
             self._status(_SEVERITY[notice.severity], notice.text)
 
     def _snapshot(self) -> Snapshot:
-        return Snapshot(self.sim.state(), time=self.time, rules=self.rules, custom_mode=self.custom_mode, model=self.model, sensors=self.sensors)
+        return Snapshot(self.state(), time=self.time, rules=self.rules, custom_mode=self.custom_mode, model=self.model, sensors=self.sensors)
 
     # ---------------------------------------------------------------------------------- run
 
@@ -433,9 +448,7 @@ class StandInVehicle:
             if message is None and time.monotonic() < next_tick:
                 continue  # woke early (spin, or to look at the stop flag): not yet the clock's tick
             if message is not None and self._handle_safely(message) and self.lockstep:
-                if self._held:  # the first setpoint: the simulation starts, from the settled state at t = 0,
-                    self._held = False  # and the telemetry schedule with it (however long the connection took)
-                    self.telemetry.restart()
+                self.release()
                 self._step_and_report()
                 next_tick = time.monotonic() + LOCKSTEP_GRACE
             elif time.monotonic() >= next_tick:  # the clock's own tick (a stream of other messages cannot stop it)
@@ -445,6 +458,13 @@ class StandInVehicle:
                     self.clock_ticks += 1
                     self._step_and_report()
                 next_tick = max(next_tick + HEX_PERIOD, time.monotonic() - 0.05)  # late: catch up, but no long burst
+
+    def release(self) -> None:
+        """Lockstep: let the physics start, from the settled state at t = 0, and the telemetry
+        schedule with it (what the first setpoint does, however long the connection took)."""
+        if self._held:
+            self._held = False
+            self.telemetry.restart()
 
     def _handle_safely(self, message) -> bool:
         """:meth:`handle`, with any failure on a message reported and counted, never fatal."""
@@ -462,6 +482,7 @@ class StandInVehicle:
     def _step_and_report(self) -> None:
         self.tick()
         self.telemetry.send_due()
+        self.sample()  # the next tick's reading of this instant, off the round trip
 
     def close(self) -> None:
         self.link.close()
