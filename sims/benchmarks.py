@@ -156,23 +156,35 @@ def bench_arm_nullspace_step(n: int) -> BenchResult:
     return time_calls(lambda: controller.step(measured, reference), n)
 
 
-def bench_hex_step(n: int) -> BenchResult:
-    """One hexarotor controller tick: tool state, rigid-body task dynamics, 6-D impedance, wrench to
-    the body, allocation (exact inverse; the QP when infeasible), rotor-lag inversion."""
-    from sims.rigs.hexarotor import FlightLoop, body_wrench, new_sim, tool_state, vehicle
+def _hex_tick_setup():
+    from sims.rigs.hexarotor import FlightLoop, new_sim, vehicle
     from sims.rigs.tunings import HEX_IMPEDANCE_GAINS
 
     sim = new_sim()
-    loop = FlightLoop(sim)
     law = SpatialImpedance(HEX_IMPEDANCE_GAINS)
     reference = PoseReference(sim.T_world_body * vehicle().body.T_body_tool * pin.SE3(np.eye(3), np.array((0.01, 0.0, 0.0))))
-    state = sim.state()
-    body = vehicle().body
+    return FlightLoop(sim), law, reference, sim.state(), vehicle().body
+
+
+def bench_hex_step(n: int) -> BenchResult:
+    """One hexarotor controller tick as ``FlightLoop.impede`` runs it, in one compiled call
+    (:class:`~platforms.hexarotor.impedance_tick.HexImpedanceTick`): tool state, rigid-body task
+    dynamics, 6-D impedance, wrench to the body, exact allocation with its bounds test, rotor-lag
+    inversion; the law's output stage (limits, counters) in Python."""
+    loop, law, reference, state, _ = _hex_tick_setup()
+    return time_calls(lambda: loop.impedance.step(law, reference, state.T_world_body, state.twist_body, state.wrench_ext_tool, state.accel_body, state.thrusts), n)
+
+
+def bench_hex_step_generic(n: int) -> BenchResult:
+    """The same tick on the generic path (what the fused one falls back to): tool state, task
+    dynamics, ``SpatialImpedance.step``, wrench to the body, ``Allocator.allocate`` (exact inverse;
+    the QP when infeasible), rotor-lag inversion, each its own call."""
+    loop, law, reference, state, body = _hex_tick_setup()
 
     def tick() -> None:
-        tool = tool_state(state)
+        tool = body.tool_state(state.T_world_body, state.twist_body, state.wrench_ext_tool, state.accel_body)
         command = law.step(tool, reference, body.task_dynamics(tool.T_world_tool, tool.twist_tool))
-        allocation = loop.allocator.allocate(body_wrench(command.wrench))
+        allocation = loop.allocator.allocate(body.wrench_at_body(command.wrench))
         loop.rotors.command(allocation.thrusts, state.thrusts)
 
     return time_calls(tick, n)
@@ -245,6 +257,7 @@ BENCHMARKS: dict[str, Callable[[int], BenchResult]] = {
     "arm.closed_loop_ms": bench_arm_closed_loop,
     "arm.nullspace_step": bench_arm_nullspace_step,
     "hex.step": bench_hex_step,
+    "hex.step.generic": bench_hex_step_generic,
     "hex.allocation_qp": bench_hex_qp,
     "hex.closed_loop_2ms": bench_hex_closed_loop,
 }

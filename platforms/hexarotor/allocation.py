@@ -118,6 +118,16 @@ class Allocator:
         direction = up - (up @ normal) * normal
         return direction / np.linalg.norm(direction)
 
+    def exact_inverse_and_bounds(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(A⁻¹, lower, upper) of the exact allocation, for a compiled tick that applies it itself
+        (then :meth:`accept_exact`); None with failed rotors (every demand then goes to the QP)."""
+        return None if self._A_inv is None else (self._A_inv, self._lower, self._upper)
+
+    def accept_exact(self, thrusts: np.ndarray, wrench_body: np.ndarray) -> Allocation:
+        """The answer for thrusts f = A⁻¹ W found within their bounds (they become the last feasible ones)."""
+        self._feasible = thrusts
+        return Allocation(thrusts, wrench_body, False, (), ())
+
     def allocate(self, wrench_body: np.ndarray) -> Allocation:
         """Thrusts for a body wrench (about the body origin, body frame)."""
         if wrench_body.shape != (6,):
@@ -127,8 +137,7 @@ class Allocator:
         if self._A_inv is not None:
             thrusts = np.empty(self.model.rotor_count)
             if _exact_thrusts_within_bounds(self._A_inv, wrench_body, self._lower, self._upper, thrusts):
-                self._feasible = thrusts
-                return Allocation(thrusts, wrench_body.copy(), False, (), ())
+                return self.accept_exact(thrusts, wrench_body.copy())
         thrusts, _, exitflag, _ = daqp.solve(self._H, -(self._AtS2 @ wrench_body), self._no_constraints, self._upper, self._lower)
         failed = exitflag < 1
         if failed:

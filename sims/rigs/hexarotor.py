@@ -12,11 +12,12 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from interaction import ToolState
+from interaction import PoseReference, SpatialImpedance, ToolState
 from interaction.types import LawStep
 from platforms.hexarotor import Allocation, Allocator, HexarotorModel
 from platforms.hexarotor.controllers import BodyState, HexWrenchController
 from platforms.hexarotor.flight_controller import FlightController, FlightSetpoint
+from platforms.hexarotor.impedance_tick import HexImpedanceTick
 from platforms.hexarotor.rotor_dynamics import RotorLagCompensation
 from sims.plants.hexarotor import HexSim, VehicleState, build_hexarotor_model
 from sims.plants.scene_recording import SceneRecording
@@ -61,6 +62,7 @@ class FlightLoop:
         self.allocator = allocator or Allocator(vehicle())
         self.flight = FlightController(vehicle(), period=HEX_PERIOD)
         self.rotors = RotorLagCompensation(vehicle().rotor_time_constant, HEX_PERIOD, vehicle().thrust_max)
+        self.impedance = HexImpedanceTick(vehicle().body, self.allocator, self.rotors)
         self.last: Allocation | None = None
 
     def fly(self, setpoint: FlightSetpoint, *, cancel_measured_wrench: bool = False) -> VehicleState:
@@ -74,6 +76,18 @@ class FlightLoop:
         state = self.sim.state()
         measured = BodyState(state.T_world_body, state.twist_body, state.wrench_ext_tool, state.accel_body)
         self._apply(HexWrenchController(vehicle().body, law_step).step(measured).wrench, state)
+        return state
+
+    def impede(self, law: SpatialImpedance, reference: PoseReference) -> VehicleState:
+        """One tick of a 6-D impedance at the probe tip, in one compiled call where it applies
+        (:class:`~platforms.hexarotor.impedance_tick.HexImpedanceTick`): what :meth:`interact` does
+        with ``lambda tool, dynamics: law.step(tool, reference, dynamics)``."""
+        if self.impedance.allocator is not self.allocator:  # swapped (a rotor failure detected)
+            self.impedance = HexImpedanceTick(vehicle().body, self.allocator, self.rotors)
+        state = self.sim.state()
+        tick = self.impedance.step(law, reference, state.T_world_body, state.twist_body, state.wrench_ext_tool, state.accel_body, state.thrusts)
+        self.last = tick.allocation
+        self.sim.step(tick.thrust_command, HEX_PERIOD)
         return state
 
     def apply_body_wrench(self, wrench_body: np.ndarray) -> VehicleState:

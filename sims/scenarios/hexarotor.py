@@ -175,7 +175,7 @@ def impedance_push(duration: float = 5.0, recorder=None) -> SecondOrder:
     scene = SceneRecording.of(recorder, sim.model, robot="airframe")
     rows = []
     for k in range(int(round(duration / HEX_PERIOD))):
-        loop.interact(lambda tool, dynamics: law.step(tool, reference, dynamics))
+        loop.impede(law, reference)
         tool = tool_state(sim.state())
         error = pin.log6(reference.T_world_desired.actInv(tool.T_world_tool)).vector
         force = tool.T_world_tool.rotation.T @ push(sim.time)
