@@ -103,6 +103,13 @@ MUTATIONS = (
         "integral[i] - position_error * period",
         ("hex-gust", "hex-pose-tracking"),
     ),
+    Mutation(
+        "hex impedance tick: rotor-lag inversion dropped",
+        "platforms/hexarotor/impedance_tick.py",
+        "terms[4, 3, :3], terms[4, 3, 3] = body.gravity_world, rotors.gain",
+        "terms[4, 3, :3], terms[4, 3, 3] = body.gravity_world, 1.0",
+        ("hex-impedance",),
+    ),
     # --- seed 004 ---
     Mutation("seed 004: observer update's sign flipped", "interaction/multi_priority.py", "self.estimate + self.period * self.rate.dot(sliding_joint)", "self.estimate - self.period * self.rate.dot(sliding_joint)", ("arm-nullspace-push",)),
     Mutation("seed 004: null-space stiffness pushes away from the posture", "interaction/redundancy_kernels.py", "mv(null_stiffness, position - posture))", "mv(null_stiffness, posture - position))", ("arm-nullspace-push",)),
