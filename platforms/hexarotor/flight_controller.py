@@ -193,23 +193,37 @@ def _cross(a, b):
 
 @numba.njit(cache=True, boundscheck=True)  # setpoint arrays of a wrong shape raise, as they did in numpy
 def _attitude_torque(R, omega, attitude, angular_velocity, angular_accel, inertia, k_attitude, k_rate):
-    """Lee's SO(3) torque about the centre of mass (see :meth:`FlightController.attitude_torque`)."""
-    R_rel = np.ascontiguousarray(R.T) @ np.ascontiguousarray(attitude)  # RᵀR_d
+    """Lee's SO(3) torque about the centre of mass (see :meth:`FlightController.attitude_torque`);
+    the 3 × 3 products by loops (a BLAS call each cost more than the whole law at this size)."""
+    if attitude.shape != (3, 3) or angular_velocity.shape != (3,) or angular_accel.shape != (3,):
+        raise ValueError("the setpoint's attitude must be 3 × 3 and its angular velocity and acceleration of shape (3,)")
+    R_rel = np.empty((3, 3))  # RᵀR_d
+    for i in range(3):
+        for j in range(3):
+            R_rel[i, j] = R[0, i] * attitude[0, j] + R[1, i] * attitude[1, j] + R[2, i] * attitude[2, j]
     attitude_error = 0.5 * np.array((R_rel[1, 2] - R_rel[2, 1], R_rel[2, 0] - R_rel[0, 2], R_rel[0, 1] - R_rel[1, 0]))  # ½ vee(R_dᵀR − RᵀR_d)
-    omega_desired = R_rel @ np.ascontiguousarray(angular_velocity)
+    omega_desired, accel_desired = np.empty(3), np.empty(3)  # RᵀR_d ω_d, RᵀR_d ω̇_d
+    for i in range(3):
+        omega_desired[i] = R_rel[i, 0] * angular_velocity[0] + R_rel[i, 1] * angular_velocity[1] + R_rel[i, 2] * angular_velocity[2]
+        accel_desired[i] = R_rel[i, 0] * angular_accel[0] + R_rel[i, 1] * angular_accel[1] + R_rel[i, 2] * angular_accel[2]
     rate_error = omega - omega_desired
-    demand = -k_attitude * attitude_error - k_rate * rate_error + R_rel @ np.ascontiguousarray(angular_accel) - _cross(omega, omega_desired)
-    return inertia @ demand + _cross(omega, inertia @ omega)
+    demand = -k_attitude * attitude_error - k_rate * rate_error + accel_desired - _cross(omega, omega_desired)
+    inertia_demand, momentum = np.empty(3), np.empty(3)  # J demand, J ω
+    for i in range(3):
+        inertia_demand[i] = inertia[i, 0] * demand[0] + inertia[i, 1] * demand[1] + inertia[i, 2] * demand[2]
+        momentum[i] = inertia[i, 0] * omega[0] + inertia[i, 1] * omega[1] + inertia[i, 2] * omega[2]
+    return inertia_demand + _cross(omega, momentum)
 
 
 @numba.njit(cache=True, boundscheck=True)  # setpoint arrays of a wrong shape raise, as they did in numpy
 def _body_wrench(R, twist_body, force_world, attitude, angular_velocity, angular_accel, thrust_axis, inertia, com, k_attitude, k_rate, out):
     """Writes the body wrench (f_body, τ + c × f_body) into ``out``: f_body = Rᵀ f_world, projected
     on ``thrust_axis`` unless it is zero (fully actuated), τ Lee's attitude torque."""
-    force_body = np.ascontiguousarray(R.T) @ force_world
+    force_body = np.empty(3)
+    for i in range(3):
+        force_body[i] = R[0, i] * force_world[0] + R[1, i] * force_world[1] + R[2, i] * force_world[2]
     if thrust_axis[0] != 0.0 or thrust_axis[1] != 0.0 or thrust_axis[2] != 0.0:
         force_body = (force_body[0] * thrust_axis[0] + force_body[1] * thrust_axis[1] + force_body[2] * thrust_axis[2]) * thrust_axis
-    omega = np.ascontiguousarray(twist_body[3:])
-    torque = _attitude_torque(R, omega, attitude, angular_velocity, angular_accel, inertia, k_attitude, k_rate) + _cross(com, force_body)
+    torque = _attitude_torque(R, twist_body[3:], attitude, angular_velocity, angular_accel, inertia, k_attitude, k_rate) + _cross(com, force_body)
     out[:3] = force_body
     out[3:] = torque
