@@ -158,20 +158,22 @@ def test_a_state_that_is_not_plausible_is_held_as_the_law_holds_it(hexarotor, rn
 
 
 def test_where_the_fused_tick_does_not_apply_the_generic_path_answers(hexarotor, rng) -> None:
-    """A moving reference, an output limit that acts, a failed rotor and an Euler-angle spring each give the
-    generic path's answer exactly (and the limit is recorded by the law)."""
+    """A moving reference, an output limit that acts, a failed rotor, an Euler-angle spring and a pose error
+    within the compiled log's margin of a half turn (Pinocchio's log then) each give the generic path's
+    answer exactly (and the limit is recorded by the law)."""
     cases = [
-        ("moving", {}, (), lambda reference: PoseReference(reference.T_world_desired, rng.normal(size=6), rng.normal(size=6))),
+        ("moving", {}, (), lambda reference, _: PoseReference(reference.T_world_desired, rng.normal(size=6), rng.normal(size=6))),
         ("limited", {"limits": WrenchLimits(force=0.5)}, (), None),
         ("failed rotor", {}, (2,), None),
         ("euler spring", {"pose_error": "euler"}, (), None),
+        ("half turn", {}, (), lambda _, measured: PoseReference(measured[0] * hexarotor.body.T_body_tool * pin.SE3(pin.exp3(np.array((0.0, 0.0, math.pi - 1e-7))), np.zeros(3)))),
     ]
     for name, law_options, failed, moved in cases:
         fused, generic = _tick(hexarotor, failed), _tick(hexarotor, failed)
         law_fused, law_generic = SpatialImpedance(HEX_IMPEDANCE_GAINS, **law_options), SpatialImpedance(HEX_IMPEDANCE_GAINS, **law_options)
         for _ in range(5):
             measured, reference = _draw(rng, hexarotor)
-            reference = moved(reference) if moved else reference
+            reference = moved(reference, measured) if moved else reference
             tick = fused.step(law_fused, reference, *measured)
             command, allocation, thrust_command = _generic(generic, law_generic, reference, *measured)
             np.testing.assert_array_equal(tick.command.wrench, command.wrench, err_msg=name)
