@@ -27,16 +27,14 @@ import numba
 import numpy as np
 import pinocchio as pin
 
-from interaction import PoseReference, SpatialImpedance, WrenchCommand
+from interaction import Formulation, PoseReference, SpatialImpedance, WrenchCommand
 from interaction.impedance import _geodesic_tick
-from interaction.pose_error import PoseErrorKind
 from platforms.hexarotor.allocation import Allocation, Allocator, _exact_thrusts_within_bounds
 from platforms.hexarotor.rotor_dynamics import RotorLagCompensation, _lag_inverse
 from platforms.rigid_body import RigidBody, _bias_and_gravity_wrench, _motions_to_tool
 
 _ZERO6 = np.zeros(6)
 _ZERO6.setflags(write=False)
-_JOINT_DYNAMICS_CODE = 1  # interaction.impedance's code of the formulation that reads the measured acceleration
 _DONE = 0  # the kernel's answer when every stage applied; anything else: take the generic path
 
 
@@ -90,7 +88,7 @@ class HexImpedanceTick:
             and self._exact
             and reference.is_static
             and reference.is_plausible
-            and (accel_body is not None or terms[0] != _JOINT_DYNAMICS_CODE)
+            and (accel_body is not None or law.formulation is not Formulation.JOINT_DYNAMICS)  # else the law's own error
             and isinstance(T_world_body, pin.SE3)
             and _is_vector6(twist_body)
             and _is_vector6(wrench_ext_tool)
@@ -124,8 +122,7 @@ def _geodesic_law_terms(law: SpatialImpedance):
     """(formulation code, stacked gains (−𝔎, 𝔐, 𝔐⁻¹, 𝔅), the law's output stage) of a law that steps
     through its compiled geodesic tick, else None. The one place that reads the law's compiled-path
     attributes: the fused tick runs exactly what the law's own compiled path runs."""
-    spring = law.spring
-    if spring is not law._compiled_spring or spring.kind is not PoseErrorKind.GEODESIC:
+    if law.spring is not law._compiled_spring:  # None unless the law built its own geodesic spring
         return None
     return law._formulation_code, law._geodesic_gains, law._output
 

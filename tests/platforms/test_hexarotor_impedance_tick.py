@@ -196,3 +196,12 @@ def test_wrong_shapes_are_refused_as_the_generic_path_refuses_them(hexarotor, ba
     reference = PoseReference(pin.SE3(np.eye(3), np.r_[0.3, 0.0, 1.5]))
     with pytest.raises(ConfigurationError if bad == "thrusts" else ShapeError):
         _tick(hexarotor).step(SpatialImpedance(HEX_IMPEDANCE_GAINS), reference, *args)
+
+
+def test_the_joint_dynamics_law_without_a_measured_acceleration_is_refused_as_the_law_refuses_it(hexarotor) -> None:
+    """The measured-acceleration formulation given no acceleration raises the law's ConfigurationError."""
+    from interaction.errors import ConfigurationError
+
+    reference = PoseReference(pin.SE3(np.eye(3), np.r_[0.3, 0.0, 1.5]))
+    with pytest.raises(ConfigurationError, match="acceleration"):
+        _tick(hexarotor).step(SpatialImpedance(HEX_IMPEDANCE_GAINS, formulation="joint-dynamics"), reference, pin.SE3(np.eye(3), np.r_[0.0, 0.0, 1.5]), np.zeros(6), np.zeros(6), None, np.full(6, 5.0))
