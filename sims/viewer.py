@@ -302,7 +302,7 @@ class HexImpedanceView(_HexView):
         self.law = SpatialImpedance(preset.gains, formulation=Formulation.TASK_DYNAMICS)
 
     def tick(self) -> None:
-        self.loop.interact(lambda tool, dynamics: self.law.step(tool, self.reference, dynamics))
+        self.loop.impede(self.law, self.reference)
 
 
 VIEWS: dict[str, Callable[[], View]] = {view.name: view for view in (ArmAdmittanceView, ArmImpedanceView, HexAdmittanceView, HexImpedanceView)}
