@@ -31,6 +31,7 @@ through the result they enter (``NONFINITE_RESULT``).
 from __future__ import annotations
 
 import enum
+from collections.abc import Callable
 
 import numba
 import numpy as np
@@ -220,12 +221,47 @@ class SpatialImpedance(_Impedance):
         super().__init__(gains, formulation, limits, 6)
         self.spring: Spring = make_spring(pose_error, gains.stiffness)
         self._geodesic_gains: np.ndarray | None = None
-        """(−𝔎, 𝔐, 𝔐⁻¹, 𝔅) stacked for the compiled tick (:func:`_geodesic_tick`), while ``spring`` is the
+        """(−𝔎, 𝔐, 𝔐⁻¹, 𝔅) stacked for the compiled tick (:func:`geodesic_impedance_tick`), while ``spring`` is the
         geodesic one built here (a law that swaps in its own spring, e.g. a scheduled one, takes the general path)."""
         self._compiled_spring = self.spring if self.spring.kind is PoseErrorKind.GEODESIC else None
         if self._compiled_spring is not None:
             self._geodesic_gains = np.ascontiguousarray(np.stack((-self.spring.stiffness, gains.inertia, gains.inertia_inv, gains.damping)))
             self._geodesic_gains.setflags(write=False)
+
+    def bound(self, reference: PoseReference | Callable[[], PoseReference]) -> BoundSpatialImpedance:
+        """This law bound to its reference (fixed, or asked for at every tick): a
+        :class:`~interaction.types.LawStep` that a platform may run compiled (:attr:`compiled_gains`)."""
+        return BoundSpatialImpedance(self, reference)
+
+    @property
+    def compiled_gains(self) -> np.ndarray | None:
+        """(−𝔎, 𝔐, 𝔐⁻¹, 𝔅) stacked (read-only) for :func:`geodesic_impedance_tick`, when a caller may run
+        this law's whole tick inside its own compiled call: this class itself (a subclass may step otherwise),
+        the built-in geodesic spring, a formulation that reads no measured acceleration and no output
+        limits (their clip is :meth:`finish`'s). None otherwise."""
+        if type(self) is not SpatialImpedance or self.spring is not self._compiled_spring or self.formulation is Formulation.JOINT_DYNAMICS or self._output.limits != NO_WRENCH_LIMITS:
+            return None
+        return self._geodesic_gains
+
+    @property
+    def formulation_code(self) -> int:
+        """The formulation's code in :func:`geodesic_impedance_tick`."""
+        return self._formulation_code
+
+    @property
+    def held_wrench(self) -> np.ndarray:
+        """The wrench the safe action repeats now (the last valid one, zero before it; read-only)."""
+        return self._output.last
+
+    def accept(self, wrench: np.ndarray) -> None:
+        """End a tick that a caller computed with :func:`geodesic_impedance_tick` and found finite
+        (with :attr:`compiled_gains`, which no limit changes): the held wrench and the counters, as
+        :meth:`step` ends its own."""
+        self._output.accept(wrench)
+
+    def hold(self, fault: Fault, twist_tool: np.ndarray) -> WrenchCommand:
+        """The safe action for a tick a caller found unusable (counted as :meth:`step` counts its own)."""
+        return self._output.hold(fault, twist_tool)
 
     def step(self, state: ToolState, reference: PoseReference, dynamics: TaskDynamics) -> WrenchCommand:
         """One tick: measured tool state, desired pose/twist/acceleration, task dynamics in."""
@@ -247,13 +283,13 @@ class SpatialImpedance(_Impedance):
             accel_feedforward = (H.actInv(pin.Motion(reference.accel_desired)) - pin.Motion(twist).cross(twist_desired_tool)).vector
         if self.spring is self._compiled_spring:
             wrench = np.empty(6)
-            status = _geodesic_tick(
+            status = geodesic_impedance_tick(
                 self._formulation_code, T.homogeneous, T_desired.homogeneous, twist, state.wrench_ext_tool, accel, error_rate, accel_feedforward,
                 self._geodesic_gains, dynamics.inertia, dynamics.bias_wrench, dynamics.gravity_wrench, wrench,
             )  # fmt: skip
-            if status == _TICK_OK:
+            if status == TICK_OK:
                 return self._output.finish(wrench, twist)
-            if status == _TICK_NOT_PLAUSIBLE:
+            if status == TICK_NOT_PLAUSIBLE:
                 return self._output.hold(Fault.INVALID_MEASUREMENT, twist)
         elif not plausible_pose_measurement(T.rotation, T.translation, twist, state.wrench_ext_tool, accel):
             return self._output.hold(Fault.INVALID_MEASUREMENT, twist)
@@ -263,11 +299,38 @@ class SpatialImpedance(_Impedance):
         return self._output.finish(wrench, twist)
 
 
-_TICK_OK, _TICK_NOT_PLAUSIBLE, _TICK_HALF_TURN = 0, 1, 2
+class BoundSpatialImpedance:
+    """A :class:`SpatialImpedance` bound to its reference: the :class:`~interaction.types.LawStep`
+    ``(tool, dynamics) → law.step(tool, reference, dynamics)``, with the reference fixed or asked for
+    at every tick (a callable: a trajectory on the caller's clock).
+
+    A platform that computes the task dynamics in compiled code may run the whole tick there
+    (:attr:`SpatialImpedance.compiled_gains`, :meth:`current_reference`); calling it runs the law as is.
+    """
+
+    __slots__ = ("law", "reference")
+
+    def __init__(self, law: SpatialImpedance, reference: PoseReference | Callable[[], PoseReference]) -> None:
+        if not (isinstance(reference, PoseReference) or callable(reference)):
+            raise ConfigurationError(f"reference must be a PoseReference or a callable returning one, got {type(reference).__name__}")
+        self.law = law
+        self.reference = reference
+
+    def current_reference(self) -> PoseReference:
+        """The reference of this tick (asks a callable once per call)."""
+        reference = self.reference
+        return reference if isinstance(reference, PoseReference) else reference()
+
+    def __call__(self, tool: ToolState, dynamics: TaskDynamics, /) -> WrenchCommand:
+        return self.law.step(tool, self.current_reference(), dynamics)
+
+
+TICK_OK, TICK_NOT_PLAUSIBLE, TICK_HALF_TURN = 0, 1, 2
+"""The status codes of :func:`geodesic_impedance_tick`."""
 
 
 @numba.njit(cache=True)
-def _geodesic_tick(code, T_world_tool, T_world_desired, twist, wrench_ext, accel, error_rate, accel_feedforward, gains, plant_inertia, bias, gravity, out):
+def geodesic_impedance_tick(code, T_world_tool, T_world_desired, twist, wrench_ext, accel, error_rate, accel_feedforward, gains, plant_inertia, bias, gravity, out):
     """The geodesic 6-D law's tick in one compiled call, into ``out``, the poses as 4 × 4 homogeneous
     matrices: the measurement check
     (:func:`~interaction.validation.plausible_pose_measurement`), H = T_d⁻¹ T, the spring's
@@ -277,7 +340,7 @@ def _geodesic_tick(code, T_world_tool, T_world_desired, twist, wrench_ext, accel
     R, p = T_world_tool[:3, :3], T_world_tool[:3, 3]
     R_desired, p_desired = T_world_desired[:3, :3], T_world_desired[:3, 3]
     if not plausible_pose_measurement(R, p, twist, wrench_ext, accel):
-        return _TICK_NOT_PLAUSIBLE
+        return TICK_NOT_PLAUSIBLE
     R_H, p_H = np.empty((3, 3)), np.empty(3)
     for i in range(3):
         p_H[i] = R_desired[0, i] * (p[0] - p_desired[0]) + R_desired[1, i] * (p[1] - p_desired[1]) + R_desired[2, i] * (p[2] - p_desired[2])
@@ -285,6 +348,6 @@ def _geodesic_tick(code, T_world_tool, T_world_desired, twist, wrench_ext, accel
             R_H[i, j] = R_desired[0, i] * R[0, j] + R_desired[1, i] * R[1, j] + R_desired[2, i] * R[2, j]
     restoring = np.empty(6)
     if not geodesic_wrench(R_H, p_H, gains[0], restoring):
-        return _TICK_HALF_TURN
+        return TICK_HALF_TURN
     out[:] = _formulation_wrench(code, gains[1], gains[2], gains[3], plant_inertia, bias, gravity, restoring, error_rate, accel_feedforward, wrench_ext, accel)
-    return _TICK_OK
+    return TICK_OK

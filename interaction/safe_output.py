@@ -24,7 +24,7 @@ import numpy as np
 from interaction.types import Diagnostics, Fault, Limited, TorqueCommand, WrenchCommand
 from interaction.validation import all_plausible
 
-_NO_FAULT = Fault.NONE  # a module constant: an enum member's attribute lookup costs more on the per-tick path
+_NO_FAULT, _NOT_LIMITED = Fault.NONE, Limited.NONE  # module constants: an enum member's attribute lookup costs more on the per-tick path
 
 Command = TypeVar("Command", WrenchCommand, TorqueCommand)
 
@@ -45,6 +45,11 @@ class SafeOutput(Generic[Command]):
         self._last = np.zeros(dimension)
         self._last.setflags(write=False)
 
+    @property
+    def last(self) -> np.ndarray:
+        """The last valid output (zero before the first; read-only): what :meth:`hold` repeats."""
+        return self._last
+
     def hold(self, fault: Fault, rate: np.ndarray | None = None) -> Command:
         """The safe action: repeat the last valid output, limited along ``rate`` if it is plausible
         (the twist or joint velocity measured this tick; None or not plausible: as it was)."""
@@ -63,6 +68,14 @@ class SafeOutput(Generic[Command]):
         self._last = value
         self.diagnostics.record(limited, _NO_FAULT)
         return self._command_type(value, limited, _NO_FAULT)
+
+    def accept(self, value: np.ndarray) -> None:
+        """Take an output its caller computed, found finite and limited in compiled code (a fused
+        tick: see :attr:`~interaction.impedance.SpatialImpedance.compiled_gains`), as :meth:`finish`
+        takes one that no limit changed: it becomes the held output (made read-only) and is counted."""
+        value.setflags(write=False)
+        self._last = value
+        self.diagnostics.record(_NOT_LIMITED, _NO_FAULT)
 
     def reset(self) -> None:
         """Forget the held output (e.g. when a controller restarts on a new plant)."""

@@ -164,16 +164,19 @@ def full(upper):
 @numba.njit(cache=True)
 def cho_inverse(factor, out):
     """(L Lᵀ)⁻¹ written into ``out``."""
-    out[:, :] = 0.0
-    for i in range(out.shape[0]):
-        out[i, i] = 1.0
+    n = out.shape[0]
+    for i in range(n):  # loops: a slice assignment costs more than these 36 stores
+        for j in range(n):
+            out[i, j] = 1.0 if i == j else 0.0
     cho_solve_in_place(factor, out)
 
 
 @numba.njit(cache=True)
 def cho_solve_transposed_into(factor, matrix, out):
     """(L Lᵀ)⁻¹ Aᵀ written into ``out`` (A is k × n, out n × k)."""
-    out[:, :] = matrix.T
+    for i in range(out.shape[0]):
+        for j in range(out.shape[1]):
+            out[i, j] = matrix[j, i]
     cho_solve_in_place(factor, out)
 
 

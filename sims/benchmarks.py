@@ -8,8 +8,8 @@ one run rather than absolute numbers across runs.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -73,7 +73,8 @@ def bench_admittance6d(n: int) -> BenchResult:
 
 
 def _arm_setup():
-    from platforms.arm import ArmModel, ArmTaskSpace, TorqueMap
+    from platforms.arm import ArmModel, ArmTaskSpace
+    from platforms.arm.controllers import ArmTorqueController
     from platforms.arm.model import HOME
     from sims.plants.arm import ArmSim, build_arm_model
 
@@ -81,22 +82,17 @@ def _arm_setup():
     task = ArmTaskSpace(model)
     task.update(HOME, np.zeros(6))
     gains = ImpedanceGains.critically_damped(np.r_[np.full(3, 500.0), np.full(3, 20.0)], task.inertia, 1.0)
-    law = SpatialImpedance(gains)
     sim = ArmSim(build_arm_model(None), HOME + 0.05)
-    return task, TorqueMap(task, period=1e-3), law, sim, PoseReference(sim.tool_tip_pose())
+    return ArmTorqueController(model, SpatialImpedance(gains).bound(PoseReference(sim.tool_tip_pose())), period=1e-3), sim
 
 
 def bench_arm_step(n: int) -> BenchResult:
-    """One arm controller tick: Pinocchio terms and task space (Λ, μ, γ), 6-D impedance law, τ map."""
-    task, torque_map, law, sim, reference = _arm_setup()
+    """One arm controller tick (:class:`~platforms.arm.controllers.ArmTorqueController`): the chain's
+    terms and task space (Λ, μ, γ), the 6-D geodesic impedance, the τ map with its limits (one
+    compiled call for this law: :mod:`platforms.arm.impedance_tick`)."""
+    controller, sim = _arm_setup()
     measured = sim.state()
-
-    def tick() -> None:
-        task.update(measured.position, measured.velocity)
-        command = law.step(task.tool_state(measured.wrench_ext_tool), reference, task.dynamics)
-        torque_map.torques(command, measured.velocity)
-
-    return time_calls(tick, n)
+    return time_calls(lambda: controller.step(measured), n)
 
 
 def bench_baseline_osc_step(n: int) -> BenchResult:
@@ -131,15 +127,8 @@ def bench_arm_closed_loop(n: int) -> BenchResult:
 
     Real-time factor = 1000 µs / median.
     """
-    task, torque_map, law, sim, reference = _arm_setup()
-
-    def tick() -> None:
-        measured = sim.state()
-        task.update(measured.position, measured.velocity)
-        command = law.step(task.tool_state(measured.wrench_ext_tool), reference, task.dynamics)
-        sim.step_torque(torque_map.torques(command, measured.velocity).torque, 1e-3)
-
-    return time_calls(tick, n, warmup=200)
+    controller, sim = _arm_setup()
+    return time_calls(lambda: sim.step_torque(controller.step(sim.state()).torque, 1e-3), n, warmup=200)
 
 
 def bench_arm_nullspace_step(n: int) -> BenchResult:

@@ -84,12 +84,37 @@ class TorqueMap:
         previous = ts.gravity_torque if self._previous is None else self._previous
         torque = np.empty(previous.shape[0])
         finite, torque_acted, rate_acted = kernels.limited_torque(
-            ts.jacobian, command.wrench, ts.dynamics.gravity_wrench, ts.gravity_torque, extra, previous, self._lower, self._upper, self._step, torque
+            ts.jacobian, command.wrench, ts.dynamics.gravity_wrench, ts.gravity_torque, extra, previous, self.lower, self.upper, self.step_limit, torque
         )
-        limited = command.limited
+        return self.finish(torque, command.limited, command.fault, finite, torque_acted, rate_acted)
+
+    @property
+    def lower(self) -> np.ndarray:
+        """−τ_max [N·m], the torque box's lower side (what :func:`~platforms.arm.kernels.limited_torque` takes)."""
+        return self._lower
+
+    @property
+    def upper(self) -> np.ndarray:
+        """τ_max [N·m] (read-only)."""
+        return self._upper
+
+    @property
+    def step_limit(self) -> float:
+        """ṫ_max h [N·m], the most the torque may move in one period."""
+        return self._step
+
+    @property
+    def last_torque(self) -> np.ndarray | None:
+        """The torque the next tick's rate limit acts around; None before the first (then g(q) of that tick)."""
+        return self._previous
+
+    def finish(self, torque: np.ndarray, limited: Limited, fault: Fault, finite: bool, torque_acted: bool, rate_acted: bool) -> TorqueCommand:
+        """End a tick whose τ :func:`~platforms.arm.kernels.limited_torque` wrote into ``torque``
+        (here, or inside a fused compiled tick): it becomes the previous torque, and the limits that
+        acted and the fault are added to the law's (``limited``, ``fault``)."""
         if torque_acted:
             limited |= Limited.TORQUE
         if rate_acted:
             limited |= Limited.TORQUE_RATE
         self._previous = torque
-        return TorqueCommand(torque, limited, command.fault if finite else Fault.NONFINITE_RESULT)
+        return TorqueCommand(torque, limited, fault if finite else Fault.NONFINITE_RESULT)

@@ -139,14 +139,12 @@ def _own_inertia(mass, com, rotational, first_moment, about_origin):
 
 
 @numba.njit(cache=True, inline="always")
-def _composite_add(R, p, mass, first_moment, about_origin, parent_mass, parent_first_moment, parent_about_origin):
+def _composite_add(R, p, mass, first_moment, about_origin, parent_mass, parent_first_moment, parent_about_origin, u, rotated):
     """Adds a (composite) inertia (m, h, I_O) of a child at pose X = (R, p) to its parent's:
     h' = R h + m p, I_O' = R I_O Rᵀ + m(|p|² I − p pᵀ) + 2(u·p) I − (p uᵀ + u pᵀ) with u = R h
     (the parallel-axis theorem about the parent's origin; Featherstone's X* I X⁻¹ in 10 numbers)."""
-    u = np.empty(3)
     for i in range(3):
         u[i] = R[i, 0] * first_moment[0] + R[i, 1] * first_moment[1] + R[i, 2] * first_moment[2]
-    rotated = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
             rotated[i, j] = R[i, 0] * about_origin[0, j] + R[i, 1] * about_origin[1, j] + R[i, 2] * about_origin[2, j]
@@ -226,6 +224,7 @@ def chain_terms(parameters, position, velocity, R_world_tool, p_world_tool, twis
         _inertia_times_into(mass_i, com, rotational, body[3], forces[i, 1])
         composite_mass[i, 0] = mass_i
         _own_inertia(mass_i, com, rotational, composite_moment[i], composite_origin[i])
+    u_scratch, rotated_scratch = np.empty(3), np.empty((3, 3))
     for i in range(n - 1, -1, -1):  # backward: torques; forces and composite inertias to the parent
         row = parameters[i]
         axis = row[12:15]
@@ -235,7 +234,7 @@ def chain_terms(parameters, position, velocity, R_world_tool, p_world_tool, twis
             R, p = local_R[i], row[9:12]
             _force_act_add(R, p, forces[i, 0], forces[i - 1, 0])
             _force_act_add(R, p, forces[i, 1], forces[i - 1, 1])
-            _composite_add(R, p, composite_mass[i, 0], composite_moment[i], composite_origin[i], composite_mass[i - 1], composite_moment[i - 1], composite_origin[i - 1])
+            _composite_add(R, p, composite_mass[i, 0], composite_moment[i], composite_origin[i], composite_mass[i - 1], composite_moment[i - 1], composite_origin[i - 1], u_scratch, rotated_scratch)
     column, moved = np.empty(6), np.empty(6)
     for j in range(n):  # CRBA: M_ij = S_iᵀ (X_{i←j})ᵀ I^c_j S_j for i ≤ j
         axis = parameters[j, 12:15]
@@ -245,9 +244,11 @@ def chain_terms(parameters, position, velocity, R_world_tool, p_world_tool, twis
             column[3 + r] = inertia[r, 0] * axis[0] + inertia[r, 1] * axis[1] + inertia[r, 2] * axis[2]
         mass[j, j] = axis[0] * column[3] + axis[1] * column[4] + axis[2] * column[5] + parameters[j, 28]
         for i in range(j - 1, -1, -1):
-            moved[:] = 0.0
+            for k in range(6):
+                moved[k] = 0.0
             _force_act_add(local_R[i + 1], parameters[i + 1, 9:12], column, moved)
-            column[:] = moved
+            for k in range(6):
+                column[k] = moved[k]
             other = parameters[i, 12:15]
             mass[i, j] = other[0] * column[3] + other[1] * column[4] + other[2] * column[5]
             mass[j, i] = mass[i, j]
@@ -268,4 +269,5 @@ def chain_terms(parameters, position, velocity, R_world_tool, p_world_tool, twis
             world_twist[3 + k] = Rj[k, 0] * axis[0] + Rj[k, 1] * axis[1] + Rj[k, 2] * axis[2]
         _cross_into(oj, world_twist[3:], world_twist, 0)
         _motion_act_inverse_into(R_world_tool, p_world_tool, world_twist, local_twist)
-        jacobian_tool[:, j] = local_twist
+        for k in range(6):
+            jacobian_tool[k, j] = local_twist[k]

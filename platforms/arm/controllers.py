@@ -28,11 +28,14 @@ import numpy as np
 from interaction.admittance import SpatialAdmittance
 from interaction.errors import ConfigurationError
 from interaction.gains import ImpedanceGains
+from interaction.impedance import TICK_NOT_PLAUSIBLE, TICK_OK, BoundSpatialImpedance, SpatialImpedance
 from interaction.multi_priority import MultiPriorityImpedance, ProjectedNullSpaceImpedance
-from interaction.types import Fault, JointState, LawStep, PointReference, PoseReference, ToolState, TorqueCommand
+from interaction.types import Fault, JointState, LawStep, Limited, PointReference, PoseReference, ToolState, TorqueCommand
 from interaction.validation import all_plausible
 from platforms.arm.actuation import TorqueMap
+from platforms.arm.impedance_tick import LAW_NONFINITE, impedance_torque_tick
 from platforms.arm.inverse_kinematics import ResolvedRate
+from platforms.arm.kernels import TICK_ROWS
 from platforms.arm.model import ArmModel, ArmState
 from platforms.arm.null_space import ArmNullSpace
 from platforms.arm.task_space import ArmTaskSpace
@@ -55,6 +58,11 @@ class ArmTorqueController:
         law_step: the law and its reference (see :class:`~interaction.types.LawStep`).
         period: control period [s] (the torque-rate limit acts per period).
         joint_accel: pass the measured q̈ on to the tool state (the joint-dynamics formulation).
+
+    A ``law_step`` that is a :class:`~interaction.impedance.BoundSpatialImpedance` with a fixed
+    reference at rest, whose law compiles (:attr:`~interaction.impedance.SpatialImpedance.compiled_gains`),
+    runs each tick in one compiled call (:mod:`platforms.arm.impedance_tick`), with the same results;
+    every other law, and that one near a half-turn error, takes the general path.
     """
 
     interface = "torque"
@@ -64,16 +72,83 @@ class ArmTorqueController:
         self.torque_map = TorqueMap(self.task, period=period)
         self.law_step = law_step
         self.joint_accel = joint_accel
-        self.last_state: ToolState | None = None
+        self._last_state: ToolState | None = None
+        self._last_wrench_ext: np.ndarray | None = None  # a fused tick's; its ToolState is built when read
+        fusable = None if joint_accel else _fusable(law_step)
+        self._fused_law = fusable
+        if fusable is not None:  # what the compiled tick takes that stays as built
+            law, reference = fusable
+            task, torque_map = self.task, self.torque_map
+            self._fused_constants = (task.chain, task.condition_limit, law.formulation_code, reference.T_world_desired.homogeneous, law.compiled_gains, _ZERO6)
+            self._fused_limits = (torque_map.lower, torque_map.upper, torque_map.step_limit)
+
+    @property
+    def last_state(self) -> ToolState | None:
         """The tool state of the last valid tick."""
+        if self._last_wrench_ext is not None:
+            self._last_state = ToolState.trusted(self.task.T_world_tool, self.task.twist_tool, self._last_wrench_ext)
+            self._last_wrench_ext = None
+        return self._last_state
 
     def step(self, measured: ArmState) -> TorqueCommand:
         """One tick: τ for the coming period."""
+        if self._fused_law is not None:
+            return self._fused_step(measured)
         if not self.task.update(measured.position, measured.velocity):
             return self.torque_map.hold()
+        return self._law_torques(measured, self.law_step)
+
+    def _law_torques(self, measured: ArmState, law_step: LawStep) -> TorqueCommand:
+        """The general path after a valid update: the tool state, the law in Python, the torque map."""
         tool = self.task.tool_state(measured.wrench_ext_tool, measured.acceleration if self.joint_accel else None)
-        self.last_state = tool
-        return self.torque_map.torques(self.law_step(tool, self.task.dynamics), measured.velocity)
+        self._last_state, self._last_wrench_ext = tool, None
+        return self.torque_map.torques(law_step(tool, self.task.dynamics), measured.velocity)
+
+    def _fused_step(self, measured: ArmState) -> TorqueCommand:
+        """The tick in one compiled call (:func:`~platforms.arm.impedance_tick.impedance_torque_tick`);
+        what it does not take (a state of the wrong shape, a half-turn error) goes the general way."""
+        position, velocity, wrench_ext = measured.position, measured.velocity, measured.wrench_ext_tool
+        task, torque_map = self.task, self.torque_map
+        if position.shape != _JOINTS or velocity.shape != _JOINTS or not isinstance(wrench_ext, np.ndarray) or wrench_ext.shape != _WRENCH:
+            if not task.update(position, velocity):  # raises ShapeError on q, q̇; tool_state on the wrench
+                return torque_map.hold()
+            return self._law_torques(measured, self.law_step)
+        law = self._fused_law[0]
+        previous = torque_map.last_torque
+        terms, wrench, torque = np.empty((TICK_ROWS, 6)), np.empty(6), np.empty(6)
+        status, damped, law_status, finite, torque_acted, rate_acted = impedance_torque_tick(
+            *self._fused_constants, position, velocity, wrench_ext, law.held_wrench,
+            _ZERO6_WRITABLE if previous is None else previous, previous is not None, *self._fused_limits, terms, wrench, torque,
+        )  # fmt: skip
+        if not task.adopt(status, damped, terms, position):
+            return torque_map.hold()
+        if law_status == TICK_OK:
+            law.accept(wrench)
+            limited, fault = _NOT_LIMITED, _NO_FAULT
+        elif law_status == TICK_NOT_PLAUSIBLE or law_status == LAW_NONFINITE:
+            command = law.hold(Fault.INVALID_MEASUREMENT if law_status == TICK_NOT_PLAUSIBLE else Fault.NONFINITE_RESULT, task.twist_tool)
+            limited, fault = command.limited, command.fault
+        else:  # within the geodesic kernel's margin of a half turn: the law's own Pinocchio log
+            return self._law_torques(measured, self.law_step)
+        self._last_wrench_ext = wrench_ext
+        return torque_map.finish(torque, limited, fault, finite, torque_acted, rate_acted)
+
+
+_JOINTS, _WRENCH = (6,), (6,)
+_NOT_LIMITED, _NO_FAULT = Limited.NONE, Fault.NONE
+_ZERO6 = np.zeros(6)
+_ZERO6.setflags(write=False)
+_ZERO6_WRITABLE = np.zeros(6)  # the kernel's unread "previous" before the first torque
+
+
+def _fusable(law_step: LawStep) -> tuple[SpatialImpedance, PoseReference] | None:
+    """(law, reference) when ``law_step`` can run as one compiled tick (see :class:`ArmTorqueController`)."""
+    if not isinstance(law_step, BoundSpatialImpedance) or law_step.law.compiled_gains is None:
+        return None
+    reference = law_step.reference
+    if not isinstance(reference, PoseReference) or not reference.is_static or not reference.is_plausible:
+        return None
+    return law_step.law, reference
 
 
 class ArmNullSpaceController:

@@ -66,6 +66,10 @@ class ArmTaskSpace:
         self.dimension = 6 if self.task_frame is TaskFrame.TOOL else 3
         self._position_task = self.task_frame is TaskFrame.TOOL_POSITION_WORLD
         self._terms = np.zeros((kernels.TICK_ROWS, 6))
+        self._pose: pin.SE3 | None = None
+        self._dynamics: TaskDynamics | None = None
+        self.twist_tool = self._terms[4]
+        """The tool's body twist (v, ω) at the last update, in the tool frame (LOCAL) [m/s, rad/s]."""
         self.regularized_modes = 0
         """How many modes the last update damped (0 away from singularities)."""
         self.invalid_updates = 0
@@ -83,6 +87,16 @@ class ArmTaskSpace:
         # tick's rows of kernels.TICK_ROWS: a fresh array, so that records of earlier ticks keep their values.
         terms = np.empty((kernels.TICK_ROWS, 6))
         status, damped = kernels.tick_terms(self._chain, position, velocity, self.condition_limit, self._position_task, terms)
+        return self.adopt(status, damped, terms, position)
+
+    def adopt(self, status: int, damped: int, terms: np.ndarray, position: np.ndarray) -> bool:
+        """Take the result of a compiled pass of :func:`~platforms.arm.kernels.tick_terms` at q =
+        ``position`` (``update``'s, or a fused tick's that ran it inside): its rows become this
+        update's terms. Returns False, keeping the previous ones, when the state was not finite.
+
+        Raises:
+            ConfigurationError: M not positive definite, or Λ⁻¹ without an eigen decomposition.
+        """
         if status == kernels.STATE_NOT_FINITE:
             self.invalid_updates += 1
             return False
@@ -90,14 +104,37 @@ class ArmTaskSpace:
             raise ConfigurationError(f"the mass matrix is not positive definite at q = {position.tolist()}")
         if status != kernels.OK:
             raise ConfigurationError("task-space inverse inertia has no eigen decomposition (non-finite state?)")
-        m = self.dimension
         self._terms = terms
-        self.T_world_tool = pin.SE3(terms[0:3, 0:3], terms[3, 0:3])
+        self._pose, self._dynamics = None, None  # built from the rows when first read
         self.twist_tool = terms[4]
-        self.gravity_torque = terms[6]
         self.regularized_modes = damped
-        self.dynamics = TaskDynamics.trusted(terms[28 : 28 + m, :m], terms[8, :m], terms[9, :m])
         return True
+
+    @property
+    def T_world_tool(self) -> pin.SE3:
+        """Pose of the tool frame in the world at the last update (one object per update)."""
+        if self._pose is None:
+            terms = self._terms
+            self._pose = pin.SE3(terms[0:3, 0:3], terms[3, 0:3])
+        return self._pose
+
+    @property
+    def dynamics(self) -> TaskDynamics:
+        """Λ, μ, γ of the task at the last update (one object per update)."""
+        if self._dynamics is None:
+            terms, m = self._terms, self.dimension
+            self._dynamics = TaskDynamics.trusted(terms[28 : 28 + m, :m], terms[8, :m], terms[9, :m])
+        return self._dynamics
+
+    @property
+    def gravity_torque(self) -> np.ndarray:
+        """g(q) at the last update [N·m]."""
+        return self._terms[6]
+
+    @property
+    def chain(self) -> np.ndarray:
+        """The chain's parameters read from Pinocchio's model (:func:`~platforms.arm.chain_dynamics.chain_parameters`, read-only)."""
+        return self._chain
 
     @property
     def jacobian(self) -> np.ndarray:
@@ -131,7 +168,7 @@ class ArmTaskSpace:
         if not self._usable(position, velocity):
             return False
         pin.forwardKinematics(model, data, position, velocity)
-        self.T_world_tool = pin.updateFramePlacement(model, data, fid).copy()
+        self._pose = pin.updateFramePlacement(model, data, fid).copy()
         self.twist_tool = pin.getFrameVelocity(model, data, fid, pin.LOCAL).vector
         return True
 
