@@ -56,7 +56,7 @@ def geodesic_wrench(R, p, negative_stiffness, out):
     error[0] = alpha * p[0] - 0.5 * (w[1] * p[2] - w[2] * p[1]) + beta * w_dot_p * w[0]
     error[1] = alpha * p[1] - 0.5 * (w[2] * p[0] - w[0] * p[2]) + beta * w_dot_p * w[1]
     error[2] = alpha * p[2] - 0.5 * (w[0] * p[1] - w[1] * p[0]) + beta * w_dot_p * w[2]
-    error[3:] = w
+    error[3], error[4], error[5] = w[0], w[1], w[2]
     force = np.zeros(6)  # −𝔎 e
     for i in range(6):
         for j in range(6):

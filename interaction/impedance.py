@@ -349,5 +349,7 @@ def geodesic_impedance_tick(code, T_world_tool, T_world_desired, twist, wrench_e
     restoring = np.empty(6)
     if not geodesic_wrench(R_H, p_H, gains[0], restoring):
         return TICK_HALF_TURN
-    out[:] = _formulation_wrench(code, gains[1], gains[2], gains[3], plant_inertia, bias, gravity, restoring, error_rate, accel_feedforward, wrench_ext, accel)
+    wrench = _formulation_wrench(code, gains[1], gains[2], gains[3], plant_inertia, bias, gravity, restoring, error_rate, accel_feedforward, wrench_ext, accel)
+    for i in range(6):  # a loop: a numba slice assignment costs more
+        out[i] = wrench[i]
     return TICK_OK

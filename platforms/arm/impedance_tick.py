@@ -50,10 +50,10 @@ def impedance_torque_tick(
         T_world_tool[r, :3] = terms[r, :3]
         T_world_tool[r, 3] = terms[3, r]
     T_world_tool[3, 3] = 1.0
-    for r in range(6):
+    for r in range(6):  # contiguous copies (loops: a numba slice assignment costs more)
         twist[r], bias[r], gravity_wrench[r], gravity_torque[r] = terms[4, r], terms[8, r], terms[9, r], terms[6, r]
-        inertia[r, :] = terms[28 + r]
-        jacobian[r, :] = terms[10 + r]
+        for c in range(6):
+            inertia[r, c], jacobian[r, c] = terms[28 + r, c], terms[10 + r, c]
     law = geodesic_impedance_tick(code, T_world_tool, T_world_desired, twist, wrench_ext, zero6, twist, zero6, gains, inertia, bias, gravity_wrench, wrench)
     if law == TICK_OK and not np.isfinite(wrench.dot(wrench)):  # NaN, Inf, or so large that it overflows
         law = LAW_NONFINITE

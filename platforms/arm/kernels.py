@@ -68,8 +68,10 @@ def task_dynamics(mass_upper, gravity, bias, jacobian, accel_bias, condition_lim
     damped, ok = regularized_inverse(mm(jacobian, minv_jt), condition_limit, inertia)
     if not ok:
         return NO_EIGEN_DECOMPOSITION, damped
-    bias_wrench[:] = mv(inertia, tmv(minv_jt, bias) - accel_bias)
-    gravity_wrench[:] = mv(inertia, tmv(minv_jt, gravity))
+    bias_part = mv(inertia, tmv(minv_jt, bias) - accel_bias)
+    gravity_part = mv(inertia, tmv(minv_jt, gravity))
+    for i in range(bias_part.shape[0]):  # a loop: a numba slice assignment costs more
+        bias_wrench[i], gravity_wrench[i] = bias_part[i], gravity_part[i]
     return OK, damped
 
 
@@ -115,19 +117,34 @@ def tick_terms(parameters, position, velocity, condition_limit, position_task, o
         jacobian, accel = local_jacobian, local_accel
     minv_jt, inertia, bias_wrench, gravity_wrench = np.empty((n, m)), np.empty((m, m)), np.empty(m), np.empty(m)
     status, damped = task_dynamics(mass, gravity, bias, jacobian, accel, condition_limit, minv_jt, inertia, bias_wrench, gravity_wrench)
-    out[0:3, 0:3] = R
-    out[3, 0:3] = p
-    out[4] = twist
-    out[5, :m] = accel
-    out[6, :n] = gravity
-    out[7, :n] = bias
-    out[8, :m] = bias_wrench
-    out[9, :m] = gravity_wrench
-    out[10 : 10 + m, :n] = jacobian
-    out[16 : 16 + n, :n] = mass
-    out[22 : 22 + n, :m] = minv_jt
-    out[28 : 28 + m, :m] = inertia
+    _rows_into(R, out, 0)  # loops: a numba slice assignment costs more than the copy
+    _row_into(p, out, 3)
+    _row_into(twist, out, 4)
+    _row_into(accel, out, 5)
+    _row_into(gravity, out, 6)
+    _row_into(bias, out, 7)
+    _row_into(bias_wrench, out, 8)
+    _row_into(gravity_wrench, out, 9)
+    _rows_into(jacobian, out, 10)
+    _rows_into(mass, out, 16)
+    _rows_into(minv_jt, out, 22)
+    _rows_into(inertia, out, 28)
     return status, damped
+
+
+@numba.njit(cache=True, inline="always")
+def _row_into(vector, out, row):
+    """out[row, :len] = vector."""
+    for c in range(vector.shape[0]):
+        out[row, c] = vector[c]
+
+
+@numba.njit(cache=True, inline="always")
+def _rows_into(matrix, out, row):
+    """out[row : row + rows, :columns] = matrix."""
+    for r in range(matrix.shape[0]):
+        for c in range(matrix.shape[1]):
+            out[row + r, c] = matrix[r, c]
 
 
 @numba.njit(cache=True)

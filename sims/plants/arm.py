@@ -154,6 +154,11 @@ class ArmSim:
         self.torque_lower, self.torque_upper = model.actuator_ctrlrange[: self.nv_arm].T.copy()
         """The motors' torque range [N·m] (the MJCF's ctrlrange): ``data.ctrl`` is always inside it."""
         self._ft_slice = force_torque_slice(model)
+        n, data = self.nv_arm, self.data
+        # Views into MjData's fixed buffers, kept so that a tick reads them without a lookup (copied where reported)
+        self._qpos, self._qvel, self._qacc = data.qpos[:n], data.qvel[:n], data.qacc[:n]
+        self._ft_reading, self._R_world_ft = data.sensordata[self._ft_slice], data.site_xmat[self._site_ft].reshape(3, 3)
+        self._substeps = (0.0, 0)  # (control period, physics steps in it) of the last step_torque
         self._gravity = model.opt.gravity.copy()
         self._kinematics = ArmModel.load()  # for the F/T driver's inertial compensation
         self._kinematics_data = self._kinematics.pinocchio.createData()
@@ -221,7 +226,9 @@ class ArmSim:
         ctrl = self.data.ctrl
         np.maximum(torque, self.torque_lower, out=ctrl)  # the clip as two ufuncs (np.clip costs more on six entries)
         np.minimum(ctrl, self.torque_upper, out=ctrl)
-        substeps = physics_substeps(period, self.physics_period)
+        if period != self._substeps[0]:
+            self._substeps = (period, physics_substeps(period, self.physics_period))
+        substeps = self._substeps[1]
         for substep in range(substeps):
             self.apply_external_forces()
             if substep == substeps - 1:  # the state the F/T reading of this step belongs to
@@ -231,8 +238,8 @@ class ArmSim:
     def _remember_sensor_state(self) -> None:
         """q, q̇ at which the coming step evaluates its sensors and accelerations: after mj_step,
         qpos/qvel have moved on by one step while sensordata, qacc and site poses have not."""
-        self._sensor_q = self.data.qpos[: self.nv_arm].copy()
-        self._sensor_dq = self.data.qvel[: self.nv_arm].copy()
+        self._sensor_q = self._qpos.copy()
+        self._sensor_dq = self._qvel.copy()
 
     def step_servo(
         self,
@@ -281,8 +288,7 @@ class ArmSim:
 
     def state(self) -> ArmState:
         """Joint state and the F/T wrench at the tool tip (tool gravity compensated)."""
-        n = self.nv_arm
-        return ArmState(self.data.qpos[:n].copy(), self.data.qvel[:n].copy(), self.wrench_ext_tool(), self.data.qacc[:n].copy())
+        return ArmState(self._qpos.copy(), self._qvel.copy(), self.wrench_ext_tool(), self._qacc.copy())
 
     def wrench_ext_tool(self) -> np.ndarray:
         """Environment's wrench on the tool, about the tip, tip frame, from the F/T sensor (see
@@ -295,14 +301,13 @@ class ArmSim:
     def sensor_frame_sample(self) -> SensorFrameSample:
         """The F/T sensor's ideal reading and its frame's motion and attitude, all at the state the last
         physics step evaluated them (what a real sensor with an IMU or the arm's kinematics gives)."""
-        n = self.nv_arm
         kin, kin_data, fid = self._kinematics.pinocchio, self._kinematics_data, self._kinematics.ft_frame_id
-        pin.forwardKinematics(kin, kin_data, self._sensor_q, self._sensor_dq, self.data.qacc[:n])
+        pin.forwardKinematics(kin, kin_data, self._sensor_q, self._sensor_dq, self._qacc)
         return SensorFrameSample(
-            self.data.sensordata[self._ft_slice].copy(),
+            self._ft_reading.copy(),
             pin.getFrameVelocity(kin, kin_data, fid, pin.LOCAL).vector,
             pin.getFrameAcceleration(kin, kin_data, fid, pin.LOCAL).vector,
-            self.data.site_xmat[self._site_ft].reshape(3, 3).copy(),
+            self._R_world_ft.copy(),
         )
 
     def contact_force_world(self) -> np.ndarray:
