@@ -109,7 +109,7 @@ class ArmTorqueController:
         what it does not take (a state of the wrong shape, a half-turn error) goes the general way."""
         position, velocity, wrench_ext = measured.position, measured.velocity, measured.wrench_ext_tool
         task, torque_map = self.task, self.torque_map
-        if position.shape != _JOINTS or velocity.shape != _JOINTS or not isinstance(wrench_ext, np.ndarray) or wrench_ext.shape != _WRENCH:
+        if position.shape != _JOINTS or not isinstance(wrench_ext, np.ndarray):  # ArmState has checked q̇'s shape against q's, and the wrench's
             if not task.update(position, velocity):  # raises ShapeError on q, q̇; tool_state on the wrench
                 return torque_map.hold()
             return self._law_torques(measured, self.law_step)
@@ -134,7 +134,7 @@ class ArmTorqueController:
         return torque_map.finish(torque, limited, fault, finite, torque_acted, rate_acted)
 
 
-_JOINTS, _WRENCH = (6,), (6,)
+_JOINTS = (6,)
 _NOT_LIMITED, _NO_FAULT = Limited.NONE, Fault.NONE
 _ZERO6 = np.zeros(6)
 _ZERO6.setflags(write=False)
