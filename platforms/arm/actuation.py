@@ -23,6 +23,8 @@ from interaction.types import Fault, Limited, TorqueCommand, WrenchCommand
 from platforms.arm import kernels
 from platforms.arm.task_space import ArmTaskSpace
 
+_new_tuple = tuple.__new__  # a TorqueCommand from its three fields, without the NamedTuple's Python-level __new__ (per tick)
+
 TORQUE_RATE_LIMIT = 1000.0
 """ṫ_max [N·m/s]: libfranka's 1 N·m per ms, the controllers' default and the arm-server's motor drivers'."""
 
@@ -117,4 +119,4 @@ class TorqueMap:
         if rate_acted:
             limited |= Limited.TORQUE_RATE
         self._previous = torque
-        return TorqueCommand(torque, limited, fault if finite else Fault.NONFINITE_RESULT)
+        return _new_tuple(TorqueCommand, (torque, limited, fault if finite else Fault.NONFINITE_RESULT))
