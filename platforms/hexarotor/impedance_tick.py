@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from interaction import Formulation, PoseReference, SpatialImpedance, WrenchCommand
-from interaction.impedance import _geodesic_tick
+from interaction.impedance import geodesic_impedance_tick
 from platforms.hexarotor.allocation import Allocation, Allocator, _exact_thrusts_within_bounds
 from platforms.hexarotor.rotor_dynamics import RotorLagCompensation, _lag_inverse
 from platforms.rigid_body import RigidBody, _bias_and_gravity_wrench, _motions_to_tool
@@ -124,7 +124,7 @@ def _geodesic_law_terms(law: SpatialImpedance):
     attributes: the fused tick runs exactly what the law's own compiled path runs."""
     if law.spring is not law._compiled_spring:  # None unless the law built its own geodesic spring
         return None
-    return law._formulation_code, law._geodesic_gains, law._output
+    return law.formulation_code, law._geodesic_gains, law._output
 
 
 def _vehicle_terms(body: RigidBody, exact: tuple[np.ndarray, np.ndarray, np.ndarray], rotors: RotorLagCompensation) -> np.ndarray:
@@ -168,7 +168,7 @@ def _impedance_tick(code, gains, vehicle_terms, T_world_body, twist_body, wrench
     bias, gravity = np.empty(6), np.empty(6)
     _bias_and_gravity_wrench(inertia_tool, gravity_map, T_world_tool[:3, :3], gravity_world, twist_tool, bias, gravity)
     wrench_tool = out[0]
-    status = _geodesic_tick(code, T_world_tool, T_world_desired, twist_tool, wrench_ext_tool, motion_tool[1], twist_tool, _ZERO6, gains, inertia_tool, bias, gravity, wrench_tool)
+    status = geodesic_impedance_tick(code, T_world_tool, T_world_desired, twist_tool, wrench_ext_tool, motion_tool[1], twist_tool, _ZERO6, gains, inertia_tool, bias, gravity, wrench_tool)
     if status != 0:
         return status
     out[1] = twist_tool
