@@ -227,15 +227,72 @@ def one_way(transport: str, count: int = 5000, rate: float = 1000.0) -> dict[str
     return {"p50_us": float(np.median(latencies)), "p99_us": float(np.percentile(latencies, 99)), "max_us": float(latencies.max()), "n": len(latencies)}
 
 
-def closed_loop(rate: float, seconds: float) -> dict[str, float]:
+SEGMENTS = ("out", "hand_off", "compute", "back")
+"""A round trip's parts: the state's trip (put on the plant → in the controller's inbox), Zenoh's
+thread → the control thread, the step (taken → command put), the command's trip (put → in the
+plant's inbox). Their sum must fit in the time from the state's tick to the next (one period)."""
+
+
+def late_anatomy(plant: dict, controller: dict) -> dict:
+    """Where each late command's time went: per late tick, the segment of :data:`SEGMENTS` that
+    overran its median the most, counted; each segment's p50 and p99 over all answered states
+    [µs]; the controller's longest silence (between two commands put) [ms]; and how many late
+    commands coincided with a garbage collection in either process (one that overlapped the state's
+    round trip)."""
+    ticks = len(plant["state_sent"])
+    sent_at = np.asarray(plant["state_sent"])
+    arrived_at = np.full(ticks, np.nan)
+    for answers, arrival in zip(plant["command_answers"].astype(int), plant["command_arrived"], strict=True):
+        if answers < ticks and np.isnan(arrived_at[answers]):
+            arrived_at[answers] = arrival
+    seq = controller["seq"].astype(int)
+    keep = seq < ticks - 1
+    seq = seq[keep]
+    parts = {
+        "out": controller["arrived"][keep] - sent_at[seq],
+        "hand_off": controller["woke"][keep] - controller["arrived"][keep],
+        "compute": controller["sent"][keep] - controller["woke"][keep],
+        "back": arrived_at[seq] - controller["sent"][keep],
+    }
+    from links.zenoh.wire import PlantMode
+
+    late_ticks = np.flatnonzero(~plant["fresh"].astype(bool) & (plant["mode"] != int(PlantMode.WAITING)))
+    late_states = set((late_ticks - 1).tolist())
+    rows = np.flatnonzero(np.isin(seq, list(late_states)))
+    medians = {name: float(np.nanmedian(values)) for name, values in parts.items()}
+    blame = dict.fromkeys(SEGMENTS, 0)
+    blame["unanswered"] = len(late_states) - len(rows)
+    for row in rows:
+        overrun = {name: np.nan_to_num(parts[name][row] - medians[name], nan=np.inf) for name in SEGMENTS}
+        blame[max(overrun, key=overrun.get)] += 1
+    collections = [(start, start + seconds) for source in (plant, controller) for start, seconds in zip(source["gc_started"], source["gc_seconds"], strict=True)]
+    during_gc = sum(any(start < (arrived_at[seq[row]] if np.isfinite(arrived_at[seq[row]]) else np.inf) and end > sent_at[seq[row]] for start, end in collections) for row in rows)
+    gaps = np.diff(controller["sent"]) * 1e3
+    return {
+        "late_by_segment": blame,
+        "late_during_gc": during_gc,
+        "segments_us": {name: {"p50": 1e6 * medians[name], "p99": 1e6 * float(np.nanpercentile(values, 99))} for name, values in parts.items()},
+        "controller_silence_ms_max": float(gaps.max()) if len(gaps) else None,
+        "gc_ms_max": {side: 1e3 * float(max(source["gc_seconds"], default=0.0)) for side, source in (("plant", plant), ("controller", controller))},
+    }
+
+
+def closed_loop(rate: float, seconds: float, anatomy: bool = True) -> dict[str, float]:
+    import tempfile
+
     from sims.tooling.ports import free_port
     from sims.tooling.processes import child_process, interact_command, last_json_line, read
 
     endpoint = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
-    server = interact_command("arm-server", "--listen", endpoint, "--rate", str(rate), "--duration", str(seconds), "--wait-for-controller", "30", "--max-wall-time", str(4 * seconds + 30))
-    with child_process(server) as plant, child_process(interact_command("controller", "--connect", endpoint, "--law", "impedance")):
-        plant.wait(timeout=4 * seconds + 60)
-        status = last_json_line(read(plant.out))
+    with tempfile.TemporaryDirectory() as folder:
+        traces = (f"{folder}/plant.npz", f"{folder}/controller.npz")
+        server = interact_command("arm-server", "--listen", endpoint, "--rate", str(rate), "--duration", str(seconds), "--wait-for-controller", "30", "--max-wall-time", str(4 * seconds + 30), "--trace", traces[0])
+        with child_process(server) as plant, child_process(interact_command("controller", "--connect", endpoint, "--law", "impedance", "--trace", traces[1])) as controller:
+            plant.wait(timeout=4 * seconds + 60)
+            status = last_json_line(read(plant.out))
+            controller.wait(timeout=30)
+            summary = last_json_line(read(controller.out))
+        parts = late_anatomy(dict(np.load(traces[0])), dict(np.load(traces[1]))) if anatomy else {}
     ticks = status["tick"]
     return {
         "rate_hz": rate,
@@ -247,6 +304,8 @@ def closed_loop(rate: float, seconds: float) -> dict[str, float]:
         "commands_lost": status["commands"]["lost"],
         "slips_per_1e4": 1e4 * status["slips"] / ticks,
         "sched_fifo": status["scheduling"]["sched_fifo"],
+        "controller_compute_us_p50": summary["compute_us_p50"],
+        **parts,
     }
 
 

@@ -530,7 +530,8 @@ def hex_server_command(
 @click.option("--plant-timeout", type=FiniteFloat(min=0.0, min_open=True), default=10.0, show_default=True, help="Give up if no plant is present within this many seconds.")
 @click.option("--when-refused", type=click.Choice(["wait", "exit"]), default="wait", show_default=True, help="When the plant obeys another controller: wait until it is free, then take over, or exit with status 3.")
 @_MAX_WALL_TIME
-def controller_command(law: str, plant_timeout: float, when_refused: str, max_wall_time: float | None, **link) -> None:
+@click.option("--trace", type=OutputFile(".npz"), default=None, help="Write per answered state its seq and when it arrived, was taken, computed and answered (CLOCK_MONOTONIC) to this .npz.")
+def controller_command(law: str, plant_timeout: float, when_refused: str, max_wall_time: float | None, trace: str | None, **link) -> None:
     """Run an interaction controller for a remote arm or hexarotor over Zenoh (see links.zenoh.controller)."""
     import math
 
@@ -547,6 +548,8 @@ def controller_command(law: str, plant_timeout: float, when_refused: str, max_wa
     click.echo(f"controller: {law} for {endpoint.keys.namespace}/{endpoint.keys.robot}", err=True)
     try:
         summary = node.run(max_wall_time=max_wall_time or math.inf, plant_timeout=plant_timeout)
+        if trace:
+            node.save_timing(trace)
         click.echo(json.dumps(summary))
         click.echo(f"controller: ended: {summary['ended']}", err=True)
         if summary["refused"] and when_refused == "exit":

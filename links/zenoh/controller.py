@@ -42,6 +42,7 @@ from interaction.errors import ConfigurationError, InteractionError
 from interaction.gains import ImpedanceGains
 from interaction.spatial import rotation_from_wxyz
 from interaction.types import TorqueCommand, WrenchCommand
+from links.collector import CollectorPauses
 from links.realtime import current_scheduling
 from links.zenoh import wire
 from links.zenoh.endpoint import LinkEndpoint, PeerNotFound
@@ -129,6 +130,10 @@ def timing_contract(status: dict) -> tuple[float, float]:
     return float(period), ticks * float(period)
 
 
+TIMING = ("seq", "arrived", "woke", "computed", "sent")
+"""What the controller notes per answered state: the state's seq, when it arrived (Zenoh's thread
+handed it over), when the control thread took it, when the command was computed, when it was put."""
+
 STEP_ERRORS = (InteractionError, ArithmeticError, np.linalg.LinAlgError)
 """What a controller step may raise on a wire-valid but absurd state; the loop counts it and goes on."""
 
@@ -190,7 +195,11 @@ class RemoteController:
         self.controller: PlatformController | None = None
         self.answered = 0
         self.superseded = 0
-        self.compute_seconds: list[float] = []
+        self.timing: dict[str, list[float]] = {name: [] for name in TIMING}
+        """Per answered state, :data:`TIMING`'s entries (``time.perf_counter()``, CLOCK_MONOTONIC on Linux:
+        one clock with the plant's trace on one host)."""
+        self.collections = CollectorPauses()
+        """The garbage collections during :meth:`run`."""
         self._seq = 0
 
     def _params(self) -> dict:
@@ -233,11 +242,11 @@ class RemoteController:
         for _ in range(3):
             scratch.step(state)
 
-    def _answer(self, messages: list[wire.JointStateMessage | wire.BodyStateMessage], period: float, actuation_delay: float) -> None:
-        started = time.perf_counter()
-        message = messages[-1]
+    def _answer(self, messages: list[tuple[float, wire.JointStateMessage | wire.BodyStateMessage]], period: float, actuation_delay: float) -> None:
+        woke = time.perf_counter()
+        arrived, message = messages[-1]
         try:
-            for earlier in messages[:-1]:
+            for _, earlier in messages[:-1]:
                 self._step(earlier, period, actuation_delay)
             command = self._step(message, period, actuation_delay)
         except STEP_ERRORS:
@@ -250,10 +259,12 @@ class RemoteController:
             self.nonfinite_commands += 1
             self.controller = None
             return
+        computed = time.perf_counter()
         self._commands.put(command_payload(command, self.endpoint.stream, self._seq, message.header.time, message.header.seq))
         self._seq += 1
         self.answered += 1
-        self.compute_seconds.append(time.perf_counter() - started)
+        for name, value in zip(TIMING, (message.header.seq, arrived, woke, computed, time.perf_counter()), strict=True):
+            self.timing[name].append(value)
 
     def run(self, *, max_wall_time: float = math.inf, plant_timeout: float = 10.0, silence_timeout: float = 2.0) -> dict:
         """Serve until the plant goes away (or the limits); a summary of the run.
@@ -269,6 +280,11 @@ class RemoteController:
             raise PeerNotFound("plant", self.endpoint.keys.status, plant_timeout, reply=True)
         period, actuation_delay = timing_contract(status)
         self._status = self._status or status
+        with self.collections:
+            self._serve(period, actuation_delay, max_wall_time, silence_timeout)
+        return self.summary()
+
+    def _serve(self, period: float, actuation_delay: float, max_wall_time: float, silence_timeout: float) -> None:
         start = time.perf_counter()
         consumed = 0
         self.ended = "the wall-time limit"
@@ -287,13 +303,18 @@ class RemoteController:
             if self.refused and not self.wait:
                 self.ended = "refused by the plant (it obeys another controller)"
                 break
-            messages = self.states.take()
+            messages = self.states.take_stamped()
             if not self.refused:
                 self._answer(messages, period, actuation_delay)
-        return self.summary()
+
+    def save_timing(self, path: str) -> None:
+        """Write :attr:`timing` as .npz, one array per entry of :data:`TIMING`, and the garbage
+        collections (``gc_generation``, ``gc_started``, ``gc_seconds``)."""
+        pauses = self.collections
+        np.savez(path, **{name: np.array(values) for name, values in self.timing.items()}, gc_generation=np.array(pauses.generation), gc_started=np.array(pauses.started), gc_seconds=np.array(pauses.seconds))
 
     def summary(self) -> dict:
-        compute = np.array(self.compute_seconds) * 1e6
+        compute = (np.array(self.timing["sent"]) - np.array(self.timing["woke"])) * 1e6
         return {
             "ended": self.ended,
             "answered": self.answered,
@@ -306,5 +327,7 @@ class RemoteController:
             "scheduling": current_scheduling().as_json(),
             "compute_us_p50": float(np.median(compute)) if len(compute) else None,
             "compute_us_p99": float(np.percentile(compute, 99)) if len(compute) else None,
+            "collections": len(self.collections.seconds),
+            "collection_ms_max": 1e3 * self.collections.longest(),
         }
 

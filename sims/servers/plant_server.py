@@ -53,6 +53,7 @@ from typing import Protocol
 
 import numpy as np
 
+from links.collector import CollectorPauses
 from links.realtime import current_scheduling
 from links.zenoh import wire
 from links.zenoh.endpoint import LinkEndpoint, PeerNotFound
@@ -197,15 +198,17 @@ class PlantServer:
         self.slipped_seconds = 0.0
         self.round_trips: list[float] = []
         """Seconds from a state leaving to a command that answers it arriving, one per command received."""
-        self.trace: dict[str, list] = {"time": [], "wall_time": [], "mode": [], "fresh": [], "arrived": []}
+        self.trace: dict[str, list] = {"time": [], "wall_time": [], "mode": [], "fresh": [], "arrived": [], "state_sent": [], "command_answers": [], "command_arrived": []}
         self._wall_start = time.perf_counter()
         self._published_at = np.full(backlog, -math.inf)  # ring: when state seq s left, at s mod backlog
         self._pending: dict[int, wire.Message] = {}  # commands not yet due, by the seq they answer
         self._last: wire.Message | None = None  # the newest command that was due
         self._heard = -math.inf  # perf_counter() of the newest command that answers a state sent
         self._fresh = self._arrived = False
-        self._chosen_at = self._wall_start
+        self._chosen_at = self._state_sent = self._wall_start
         self._scheduling = current_scheduling().as_json()
+        self.collections = CollectorPauses()
+        """The garbage collections during :meth:`run`."""
         endpoint.serve_json(keys.status, self.status)  # once status() has everything it reads
         endpoint.declare_presence(keys.alive_plant)  # last: whoever sees it can already query and hear us
 
@@ -238,6 +241,8 @@ class PlantServer:
             "overruns": self.overruns,
             "slips": self.slips,
             "slipped_seconds": self.slipped_seconds,
+            "collections": len(self.collections.seconds),
+            "collection_ms_max": 1e3 * self.collections.longest(),
             "scheduling": self._scheduling,
             "round_trip_ms_p50": float(np.median(round_trips)) if len(round_trips) else None,
             "round_trip_ms_p99": float(np.percentile(round_trips, 99)) if len(round_trips) else None,
@@ -245,11 +250,12 @@ class PlantServer:
 
     def _publish_state(self) -> None:
         state, wrench = self.plant.state_payloads(self.endpoint.stream, self.tick, self.mode)
-        self._published_at[self.tick % len(self._published_at)] = time.perf_counter()
+        self._published_at[self.tick % len(self._published_at)] = sent = time.perf_counter()
         self._state_publisher.put(state)
         self._wrench_publisher.put(wrench)
         if self.mirror is not None:
             self.plant.mirror(self.mirror)
+        self._state_sent = sent
 
     def _take_commands(self) -> None:
         """Move the commands that arrived into the pending ones; stamp their round trips."""
@@ -263,6 +269,8 @@ class PlantServer:
                 continue
             if age < ring:
                 self.round_trips.append(arrival - self._published_at[(self.tick - age) % ring])
+            self.trace["command_answers"].append(command.answers)
+            self.trace["command_arrived"].append(arrival)
             self._pending[command.answers] = command
             self._heard = arrival
 
@@ -325,6 +333,12 @@ class PlantServer:
         """
         if wait_for_controller > 0 and not self.controller.wait_alive(wait_for_controller):
             raise PeerNotFound("controller", self.endpoint.keys.alive_controller, wait_for_controller)
+        with self.collections:
+            self._serve(duration, max_wall_time, wait_for_controller)
+        self._publish_state()  # the final state, so a controller sees the end
+        return self.status()
+
+    def _serve(self, duration: float, max_wall_time: float, wait_for_controller: float) -> None:
         wall_start = self._wall_start = time.perf_counter()
         origin = wall_start  # the schedule: tick k's state leaves at origin + k h
         next_status = wall_start
@@ -352,8 +366,6 @@ class PlantServer:
                 time.sleep(remaining)
             elif not first:
                 self.overruns += 1
-        self._publish_state()  # the final state, so a controller sees the end
-        return self.status()
 
     def _record(self) -> None:
         self.trace["time"].append(self.plant.time)
@@ -361,6 +373,7 @@ class PlantServer:
         self.trace["mode"].append(int(self.mode))
         self.trace["fresh"].append(self._fresh)
         self.trace["arrived"].append(self._arrived)
+        self.trace["state_sent"].append(self._state_sent)
         self.plant.record(self.trace)
         if self.scene is not None and self.tick % self._scene_every == 0:
             self.plant.log_scene(self.scene)
@@ -368,8 +381,14 @@ class PlantServer:
     def save_trace(self, path: str) -> None:
         """Write the run's trace as .npz: per tick the plant time at its end, the wall time since
         the start at which the tick's command (or hold) was chosen [s], the mode, whether the command
-        was fresh, whether any new command had arrived (fresh or late), and the plant's own entries."""
-        np.savez(path, **{name: np.array(values) for name, values in self.trace.items()})
+        was fresh, whether any new command had arrived (fresh or late), when its state was put
+        (``state_sent``: ``time.perf_counter()``, CLOCK_MONOTONIC on Linux, one clock with the
+        controller's timing on one host), and the plant's own entries; per command received, the seq
+        it answers and when it arrived (``command_answers``, ``command_arrived``); ``wall_start``, the
+        ``time.perf_counter()`` of wall time 0; the garbage collections (``gc_generation``,
+        ``gc_started``, ``gc_seconds``)."""
+        pauses = self.collections
+        np.savez(path, **{name: np.array(values) for name, values in self.trace.items()}, wall_start=self._wall_start, gc_generation=np.array(pauses.generation), gc_started=np.array(pauses.started), gc_seconds=np.array(pauses.seconds))
 
     def close(self) -> None:
         if self.mirror is not None:
