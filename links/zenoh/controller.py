@@ -7,7 +7,10 @@ order, so its integrators (an admittance's compliant frame, a force loop's integ
 resolved-rate reference) advance exactly as the plant's clock did; only the newest is answered
 (the others are counted ``superseded``): a controller never answers old data, and never loses
 time either. The controller is built from the first state it receives, so a law can start from
-where the arm is (bumpless: its first command is what holds the arm still).
+where the arm is (bumpless: its first command is what holds the arm still). Once the first law is
+built and warmed up, the objects alive are frozen out of the garbage collector
+(:mod:`links.collector`): a full collection of them took 25–30 ms here, past the plant's 20 ms
+torque deadline.
 
 Presence: the subscriber is declared before this side's liveliness token
 (``alive/controller/<stream>``), so when the plant sees the controller it can already hear it. The
@@ -42,7 +45,7 @@ from interaction.errors import ConfigurationError, InteractionError
 from interaction.gains import ImpedanceGains
 from interaction.spatial import rotation_from_wxyz
 from interaction.types import TorqueCommand, WrenchCommand
-from links.collector import CollectorPauses
+from links.collector import CollectorPauses, freeze_after_warmup
 from links.realtime import current_scheduling
 from links.zenoh import wire
 from links.zenoh.endpoint import LinkEndpoint, PeerNotFound
@@ -200,6 +203,8 @@ class RemoteController:
         one clock with the plant's trace on one host)."""
         self.collections = CollectorPauses()
         """The garbage collections during :meth:`run`."""
+        self.frozen_objects = 0
+        """How many objects the collector skips since the first law was built (:func:`~links.collector.freeze_after_warmup`)."""
         self._seq = 0
 
     def _params(self) -> dict:
@@ -232,6 +237,8 @@ class RemoteController:
         if self.controller is None:
             self._compile(state, period, actuation_delay)
             self.controller = self.make_controller(state, period, actuation_delay)
+            if not self.frozen_objects:  # once: a law rebuilt later stays collectable
+                self.frozen_objects = freeze_after_warmup()
         return self.controller.step(state)
 
     def _compile(self, state: MeasuredState, period: float, actuation_delay: float) -> None:
@@ -329,5 +336,6 @@ class RemoteController:
             "compute_us_p99": float(np.percentile(compute, 99)) if len(compute) else None,
             "collections": len(self.collections.seconds),
             "collection_ms_max": 1e3 * self.collections.longest(),
+            "frozen_objects": self.frozen_objects,
         }
 

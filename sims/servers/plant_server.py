@@ -39,7 +39,9 @@ is gone, or when it has been silent for its interface's deadline plus ``owner_gr
 plant is free (``owner`` null in the status) and whoever speaks next takes over (a restarted
 controller is a new stream).
 
-It runs in real time: a late or missing controller costs what it would cost real hardware. Status
+It runs in real time: a late or missing controller costs what it would cost real hardware. The
+objects alive when the loop starts are frozen out of the garbage collector (:mod:`links.collector`),
+so no full collection walks them between two ticks. Status
 (JSON) answers queries on ``<ns>/<robot>/status`` and is published there at 10 Hz; with a ROS 2
 domain the plant also mirrors its state as ROS 2 CDR (:mod:`links.zenoh.ros2`).
 """
@@ -53,7 +55,7 @@ from typing import Protocol
 
 import numpy as np
 
-from links.collector import CollectorPauses
+from links.collector import CollectorPauses, freeze_after_warmup
 from links.realtime import current_scheduling
 from links.zenoh import wire
 from links.zenoh.endpoint import LinkEndpoint, PeerNotFound
@@ -209,6 +211,8 @@ class PlantServer:
         self._scheduling = current_scheduling().as_json()
         self.collections = CollectorPauses()
         """The garbage collections during :meth:`run`."""
+        self.frozen_objects = 0
+        """How many objects the collector skips: those alive when :meth:`run` started (:mod:`links.collector`)."""
         endpoint.serve_json(keys.status, self.status)  # once status() has everything it reads
         endpoint.declare_presence(keys.alive_plant)  # last: whoever sees it can already query and hear us
 
@@ -243,6 +247,7 @@ class PlantServer:
             "slipped_seconds": self.slipped_seconds,
             "collections": len(self.collections.seconds),
             "collection_ms_max": 1e3 * self.collections.longest(),
+            "frozen_objects": self.frozen_objects,
             "scheduling": self._scheduling,
             "round_trip_ms_p50": float(np.median(round_trips)) if len(round_trips) else None,
             "round_trip_ms_p99": float(np.percentile(round_trips, 99)) if len(round_trips) else None,
@@ -333,6 +338,7 @@ class PlantServer:
         """
         if wait_for_controller > 0 and not self.controller.wait_alive(wait_for_controller):
             raise PeerNotFound("controller", self.endpoint.keys.alive_controller, wait_for_controller)
+        self.frozen_objects = freeze_after_warmup()
         with self.collections:
             self._serve(duration, max_wall_time, wait_for_controller)
         self._publish_state()  # the final state, so a controller sees the end

@@ -368,3 +368,61 @@ def test_tls_with_a_certificate_authority(tmp_path) -> None:
             assert _connects(SessionOptions(connect=(endpoint,), tls=tls)) is connects, tls
     finally:
         plant.close()
+
+
+class _FreezeWitness:
+    """A law that notes, at each build and each step, how many objects the collector has frozen."""
+
+    built: list[int] = []
+    stepped: list[int] = []
+
+    def __init__(self, first, period, actuation_delay) -> None:
+        import gc
+
+        self.built.append(gc.get_freeze_count())
+
+    def step(self, measured):
+        import gc
+
+        from interaction.types import TorqueCommand
+
+        self.stepped.append(gc.get_freeze_count())
+        return TorqueCommand(np.zeros(6))
+
+    def params(self):
+        raise NotImplementedError  # never queried here
+
+
+def test_the_controller_freezes_the_collector_once_its_first_law_is_warmed_up(pair) -> None:
+    """Nothing is frozen while the first law is built and warmed up (the throwaway compile runs and the real one's
+    build); from its first answered step on the start-up's objects are, and the summary says how many."""
+    import gc
+
+    from platforms.arm.model import HOME
+
+    gc.unfreeze()
+    _FreezeWitness.built.clear()
+    _FreezeWitness.stepped.clear()
+    plant, controller = pair
+    commands = plant.inbox(KEYS.command, frozenset((wire.Kind.TORQUE_COMMAND,)), backlog=16, joints=6)
+    plant.serve_json(KEYS.status, lambda: {"period": 0.002, "delay_ticks": 1, "owner": None})
+    states = plant.publisher(KEYS.state)
+    controllers = plant.presence(KEYS.alive_controller)
+    plant.declare_presence(KEYS.alive_plant)
+    remote = RemoteController(controller, _FreezeWitness, params={"law": "witness"})
+    summary: dict = {}
+    thread = threading.Thread(target=lambda: summary.update(remote.run(max_wall_time=5.0, plant_timeout=5.0, silence_timeout=0.3)))
+    thread.start()
+    try:
+        assert controllers.wait_alive(5.0)
+        time.sleep(0.2)  # declarations propagate
+        z = np.zeros(6)
+        for seq in range(2):
+            states.put(wire.encode_joint_state(plant.stream, seq, 0.002 * seq, wire.PlantMode.TORQUE, HOME, z, z, z))
+            assert _wait_for(lambda seq=seq: commands.counts()["received"] > seq, 3.0)
+    finally:
+        thread.join(timeout=5.0)
+        gc.unfreeze()
+    assert not thread.is_alive() and summary["answered"] == 2
+    assert _FreezeWitness.built == [0, 0] and _FreezeWitness.stepped[:3] == [0, 0, 0]  # the compile's scratch law, then the real one
+    assert min(_FreezeWitness.stepped[3:]) > 1000 and summary["frozen_objects"] > 1000  # (frozen objects that die leave the count)

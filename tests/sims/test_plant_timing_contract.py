@@ -9,6 +9,7 @@ state with a torque naming it (torque[0] = the seq it answers), holding chosen a
 
 from __future__ import annotations
 
+import gc
 import threading
 import time
 
@@ -73,11 +74,11 @@ class RecordingPlant:
         pass
 
 
-def _serve(delay_ticks: int, ticks: int, answer) -> tuple[RecordingPlant, dict, dict]:
+def _serve(delay_ticks: int, ticks: int, answer, plant: RecordingPlant | None = None) -> tuple[RecordingPlant, dict, dict]:
     """Run ``ticks`` periods with a controller thread; ``answer(seq)`` says how state seq is answered:
     a list of (wait [s], the seq the command names), sent in that order once each wait is over."""
     plant_options, controller_options = loopback_pair(free_port())
-    plant = RecordingPlant()
+    plant = plant or RecordingPlant()
     server = PlantServer(plant, LinkEndpoint(plant_options, KEYS), rate_hz=RATE, delay_ticks=delay_ticks)
     link = LinkEndpoint(controller_options, KEYS)
     states = link.inbox(KEYS.state, frozenset((wire.Kind.JOINT_STATE,)), backlog=64)
@@ -173,6 +174,33 @@ def test_a_controller_that_only_answers_states_not_yet_sent_is_held_after_the_de
     assert status["watchdog_trips"] >= 1 and np.all(np.isnan(applied[-20:])), applied[-25:]
     reapplied = applied[21:50][~np.isnan(applied[21:50])]  # state 19's answer, or on a loaded host an earlier one that came in time
     assert len(set(reapplied)) <= 1 and np.all(reapplied <= 19.0), applied[15:50]
+
+
+class _FreezeWitnessPlant(RecordingPlant):
+    """A recording plant that also notes, per tick, how many objects the collector has frozen."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.frozen: list[int] = []
+
+    def apply(self, command, period):
+        self.frozen.append(gc.get_freeze_count())
+        return super().apply(command, period)
+
+    def hold(self, period) -> None:
+        self.frozen.append(gc.get_freeze_count())
+        super().hold(period)
+
+
+def test_the_server_freezes_the_collector_before_its_first_tick() -> None:
+    """From the first tick on (waiting included), the objects alive when the loop started are frozen out of the
+    collector, and the status says how many."""
+    gc.unfreeze()
+    try:
+        plant, status, _ = _serve(1, 10, lambda seq: [(0.0, seq)], _FreezeWitnessPlant())
+    finally:
+        gc.unfreeze()
+    assert len(plant.frozen) == 10 and min(plant.frozen) > 1000 and status["frozen_objects"] > 1000
 
 
 def test_seq_order_is_modulo_two_to_the_32() -> None:
