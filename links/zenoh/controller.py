@@ -12,7 +12,9 @@ built and warmed up, the objects alive are frozen out of the garbage collector
 (:mod:`links.collector`): a full collection of them took 25–30 ms here, past the plant's 20 ms
 torque deadline.
 
-Presence: the subscriber is declared before this side's liveliness token
+States are received in the control thread from a Zenoh handler channel
+(:class:`~links.zenoh.channel.WakeableChannel`: no Python on Zenoh's thread, its watchdog wakes a
+loop whose plant fell silent). Presence: the subscriber is declared before this side's liveliness token
 (``alive/controller/<stream>``), so when the plant sees the controller it can already hear it. The
 loop ends when the plant's token vanishes, after ``max_wall_time``, or when no state came for
 ``silence_timeout``.
@@ -133,9 +135,14 @@ def timing_contract(status: dict) -> tuple[float, float]:
     return float(period), ticks * float(period)
 
 
+WAKE_AFTER = 0.1
+"""How long the control thread stays blocked on a silent plant before it looks at the plant's
+presence, its silence and the wall-time limit [s] (:class:`~links.zenoh.channel.WakeableChannel`)."""
+
 TIMING = ("seq", "arrived", "woke", "computed", "sent")
-"""What the controller notes per answered state: the state's seq, when it arrived (Zenoh's thread
-handed it over), when the control thread took it, when the command was computed, when it was put."""
+"""What the controller notes per answered state: the state's seq, when the control thread took it
+from Zenoh's channel (``arrived``), when it began to answer it (``woke``), when the command was
+computed, when it was put."""
 
 STEP_ERRORS = (InteractionError, ArithmeticError, np.linalg.LinAlgError)
 """What a controller step may raise on a wire-valid but absurd state; the loop counts it and goes on."""
@@ -180,7 +187,7 @@ class RemoteController:
         self.endpoint = endpoint
         self.make_controller = make_controller
         self.params = params
-        self.states = endpoint.inbox(keys.state, frozenset((wire.Kind.JOINT_STATE, wire.Kind.BODY_STATE)), backlog=256, joints=joints)
+        self.states = endpoint.channel(keys.state, frozenset((wire.Kind.JOINT_STATE, wire.Kind.BODY_STATE)), joints=joints, wake_after=WAKE_AFTER)
         self._commands = endpoint.publisher(keys.command)
         self.plant = endpoint.presence(keys.alive_plant)
         self.wait = wait
@@ -292,27 +299,28 @@ class RemoteController:
         return self.summary()
 
     def _serve(self, period: float, actuation_delay: float, max_wall_time: float, silence_timeout: float) -> None:
-        start = time.perf_counter()
-        consumed = 0
+        start = listening_since = time.perf_counter()
         self.ended = "the wall-time limit"
         while time.perf_counter() - start < max_wall_time:
-            arrivals, _ = self.states.wait(consumed, time.perf_counter() + min(silence_timeout, 0.1))
-            if arrivals == consumed:
+            messages = self.states.receive()  # blocks; the channel's watchdog wakes it every WAKE_AFTER s of silence
+            if not messages:
+                if self.states.closed:
+                    self.ended = "the link was closed"
+                    break
                 if not self.plant.alive:
                     self.ended = "the plant is gone (its liveliness token was dropped)"
                     break
-                if time.perf_counter() - max(start, self.states.arrival_time) > silence_timeout:
+                if time.perf_counter() - max(listening_since, self.states.arrival_time) > silence_timeout:  # silent while listened to
                     self.ended = f"the plant is lost (no state for {silence_timeout:g} s)"
                     break
                 continue
-            consumed = arrivals
             self._check_owner()
             if self.refused and not self.wait:
                 self.ended = "refused by the plant (it obeys another controller)"
                 break
-            messages = self.states.take_stamped()
             if not self.refused:
                 self._answer(messages, period, actuation_delay)
+                listening_since = time.perf_counter()  # a long step (the first one compiles) is not the plant's silence
 
     def save_timing(self, path: str) -> None:
         """Write :attr:`timing` as .npz, one array per entry of :data:`TIMING`, and the garbage

@@ -16,15 +16,17 @@ import math
 import os
 import threading
 import time
-from typing import Callable
+from collections.abc import Callable
+from typing import Self
 
 import zenoh
 
 from interaction.errors import InteractionError
+from links.zenoh.channel import WakeableChannel
 from links.zenoh.keys import RobotKeys
 from links.zenoh.sequence import SequenceTracker
 from links.zenoh.session import SessionOptions
-from links.zenoh.wire import Kind, Message, WireError, decode, joint_count
+from links.zenoh.wire import Kind, Message, valid_message
 
 
 class PeerNotFound(InteractionError, ConnectionError, TimeoutError):
@@ -100,12 +102,8 @@ class Inbox:
 
     def on_sample(self, sample: zenoh.Sample) -> None:
         """Zenoh thread: decode, check, keep if newest, wake the waiter."""
-        try:
-            message = decode(sample.payload.to_bytes())
-        except WireError:
-            self.malformed += 1
-            return
-        if message.header.kind not in self.kinds or (self.joints is not None and joint_count(message) not in (None, self.joints)):
+        message = valid_message(sample.payload.to_bytes(), self.kinds, self.joints)
+        if message is None:
             self.malformed += 1
             return
         reason = None if self.check is None else self.check(message)
@@ -245,6 +243,12 @@ class LinkEndpoint:
         self._declared.append(self.session.declare_subscriber(key, inbox.on_sample))
         return inbox
 
+    def channel(self, key: str, kinds: frozenset[Kind], *, joints: int | None = None, capacity: int = 256, wake_after: float = 0.1) -> WakeableChannel:
+        """A :class:`~links.zenoh.channel.WakeableChannel` on ``key``, closed with this endpoint."""
+        channel = WakeableChannel(self.session, key, kinds, joints=joints, capacity=capacity, wake_after=wake_after)
+        self._declared.append(channel)
+        return channel
+
     def declare_presence(self, key: str) -> None:
         """Declare this side's liveliness token (it vanishes when the session closes or the process
         dies). Declare it last: declarations travel in order, so whoever sees the token can already
@@ -278,7 +282,7 @@ class LinkEndpoint:
         self._declared.clear()
         self.session.close()
 
-    def __enter__(self) -> "LinkEndpoint":
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(self, *exc: object) -> None:

@@ -263,3 +263,15 @@ def decode(payload: bytes) -> Message:
         return SetpointCommandMessage(header, answers, v[:3], v[3:6], v[6:9], v[9:])
     values = _values(payload, offset, 3 * n)
     return ServoCommandMessage(header, answers, values[:n], values[n : 2 * n], values[2 * n :])
+
+
+def valid_message(payload: bytes, kinds: frozenset[Kind], joints: int | None) -> Message | None:
+    """The message in ``payload`` if it decodes, is of one of ``kinds`` and (joint-space) has
+    ``joints`` joints when that is given; None for a malformed one."""
+    try:
+        message = decode(payload)
+    except WireError:
+        return None
+    if message.header.kind not in kinds or (joints is not None and joint_count(message) not in (None, joints)):
+        return None
+    return message

@@ -419,7 +419,7 @@ def test_the_controller_freezes_the_collector_once_its_first_law_is_warmed_up(pa
         z = np.zeros(6)
         for seq in range(2):
             states.put(wire.encode_joint_state(plant.stream, seq, 0.002 * seq, wire.PlantMode.TORQUE, HOME, z, z, z))
-            assert _wait_for(lambda seq=seq: commands.counts()["received"] > seq, 3.0)
+            assert _wait_for(lambda seq=seq: commands.counts()["received"] > seq, 3.0), (remote.states.counts(), remote.answered, remote.ended)
     finally:
         thread.join(timeout=5.0)
         gc.unfreeze()
