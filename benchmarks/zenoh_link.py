@@ -22,8 +22,12 @@ blocks, so a busy host's load falls on each alike.
 Closed loop: ``interact arm-server`` and ``interact controller --law impedance`` (torque
 interface) for 10⁴ ticks; a late command is one not in by the tick it is due (the period after its
 state, :mod:`sims.servers.plant_server`).
-Then ``interact run arm-zenoh-admittance``: its tracking rmse over the in-process run's at 500 Hz
-and 1 kHz, both under the plant's timing contract. With ``--stress N`` both run twice, quiet and with
+Each run's plant and controller traces say where every late command lost its time (the state's
+trip, the hand-off to the control thread, the step, the command's trip; or the state went
+unanswered, superseded by a newer one) and how long the garbage collector stopped either process.
+Then ``interact run arm-zenoh-admittance`` (500 Hz) and the same guidance over Zenoh at 1 kHz: the
+tracking rmse over the in-process run's at the same rate, under the plant's timing contract. The
+last table holds the issue's "Done when" figures, each against its target. With ``--stress N`` all run twice, quiet and with
 N CPU-bound background processes (started and stopped here), so a busy host's cost is measured in one
 run; with ``--ordinary`` each also runs under ordinary scheduling besides SCHED_FIFO 50 (the
 children's ``--sched-fifo``, through ``$INTERACT_SCHED_FIFO``).
@@ -37,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import socket
 import struct
@@ -236,9 +241,10 @@ plant's inbox). Their sum must fit in the time from the state's tick to the next
 def late_anatomy(plant: dict, controller: dict) -> dict:
     """Where each late command's time went: per late tick, the segment of :data:`SEGMENTS` that
     overran its median the most, counted; each segment's p50 and p99 over all answered states
-    [µs]; the controller's longest silence (between two commands put) [ms]; and how many late
-    commands coincided with a garbage collection in either process (one that overlapped the state's
-    round trip)."""
+    [µs]; the controller's longest silence (between two commands put) [ms]; how many late commands
+    coincided with a garbage collection in either process (one that overlapped the state's round
+    trip); and each process's longest collection once serving [ms] (the controller's after its first
+    answer: before it, its warm-up's)."""
     ticks = len(plant["state_sent"])
     sent_at = np.asarray(plant["state_sent"])
     arrived_at = np.full(ticks, np.nan)
@@ -265,7 +271,12 @@ def late_anatomy(plant: dict, controller: dict) -> dict:
     for row in rows:
         overrun = {name: np.nan_to_num(parts[name][row] - medians[name], nan=np.inf) for name in SEGMENTS}
         blame[max(overrun, key=overrun.get)] += 1
-    collections = [(start, start + seconds) for source in (plant, controller) for start, seconds in zip(source["gc_started"], source["gc_seconds"], strict=True)]
+    serving = controller["sent"][0] if len(seq) else np.inf  # the controller's own collections before its first answer are its warm-up (the freeze's)
+    pauses = {
+        "plant": plant["gc_seconds"],
+        "controller": controller["gc_seconds"][controller["gc_started"] > serving],
+    }
+    collections = [(start, start + seconds) for source in (plant, controller) for start, seconds in zip(source["gc_started"], source["gc_seconds"], strict=True) if start > serving]
     during_gc = sum(any(start < (arrived_at[seq[row]] if np.isfinite(arrived_at[seq[row]]) else np.inf) and end > sent_at[seq[row]] for start, end in collections) for row in rows)
     gaps = np.diff(controller["sent"]) * 1e3
     return {
@@ -273,7 +284,7 @@ def late_anatomy(plant: dict, controller: dict) -> dict:
         "late_during_gc": during_gc,
         "segments_us": {name: {"p50": 1e6 * medians[name], "p99": 1e6 * float(np.nanpercentile(values, 99))} for name, values in parts.items()},
         "controller_silence_ms_max": float(gaps.max()) if len(gaps) else None,
-        "gc_ms_max": {side: 1e3 * float(max(source["gc_seconds"], default=0.0)) for side, source in (("plant", plant), ("controller", controller))},
+        "gc_ms_max": {side: 1e3 * float(max(seconds, default=0.0)) for side, seconds in pauses.items()},
     }
 
 
@@ -315,8 +326,25 @@ def admittance_ratios() -> dict[str, float]:
 
     result = subprocess.run(interact_command("run", "arm-zenoh-admittance", "--json"), capture_output=True, text=True, timeout=300, check=False)
     metrics = json.loads(result.stdout)["metrics"]
-    names = ("rmse_ratio_vs_inprocess", "rmse_ratio_vs_inprocess_1khz", "late_commands_per_1e4_ticks", "held_ticks", "commands_lost", "deviation_while_kept_m", "contract_kept_ticks", "plant_sched_fifo")
+    names = ("rmse_ratio_vs_inprocess", "late_commands_per_1e4_ticks", "held_ticks", "commands_lost", "deviation_while_kept_m", "contract_kept_ticks", "plant_sched_fifo")
     return {name: metrics[name]["value"] for name in names}
+
+
+def networked_admittance_1khz(duration: float = 8.0) -> dict[str, float]:
+    """arm-admittance over Zenoh at 1 kHz (the scenario runs 500 Hz) against the in-process run at 1 kHz under
+    the same one-period contract: the rmse ratio, late and held ticks, commands lost."""
+    from sims.rigs.hand_guiding import guide
+    from sims.rigs.networked_guidance import networked_admittance, tracking_figures
+
+    run = networked_admittance(duration, rate=1000.0)
+    plant = run["plant"]
+    in_process = guide(duration, period=1e-3, delay_ticks=1).figures()
+    return {
+        "rmse_ratio_vs_inprocess_1khz": tracking_figures(run["trace"]).tracking_rmse_m / in_process.tracking_rmse_m,
+        "late_per_1e4": 1e4 * plant["late_commands"] / plant["tick"],
+        "held_ticks": plant["held_ticks"],
+        "commands_lost": plant["commands"]["lost"],
+    }
 
 
 def main() -> None:
@@ -351,15 +379,49 @@ def main() -> None:
     from sims.tooling.processes import cpu_stress
 
     schedulings = {"SCHED_FIFO 50": "50", "ordinary": "0"} if args.ordinary else {"SCHED_FIFO 50": "50"}
+    rows = []
     for stress in (0, args.stress) if args.stress else (0,):
         with cpu_stress(stress):
-            condition = f"{stress} CPU-bound background processes" if stress else "quiet"
+            condition = f"{stress} CPU-bound" if stress else "quiet"
             for scheduling, priority in schedulings.items():
                 os.environ["INTERACT_SCHED_FIFO"] = priority  # the children's --sched-fifo
-                print(f"closed loop, {condition}, {scheduling}: arm-server + controller --law impedance, 10⁴ ticks")
+                print(f"closed loop, {condition}, {scheduling}: arm-server + controller --law impedance, 10⁴ ticks (load {os.getloadavg()[0]:.1f})")
+                loops = {}
                 for rate in (500.0, 1000.0):
-                    print("  " + json.dumps(closed_loop(rate, 1e4 / rate)))
-                print(f"arm-zenoh-admittance, {condition}, {scheduling}: " + json.dumps(admittance_ratios()))
+                    loops[rate] = closed_loop(rate, 1e4 / rate)
+                    print("  " + json.dumps(loops[rate]))
+                ratios = admittance_ratios()
+                print(f"arm-zenoh-admittance, {condition}, {scheduling}: " + json.dumps(ratios))
+                ratios_1khz = networked_admittance_1khz()
+                print(f"arm-admittance over Zenoh at 1 kHz, {condition}, {scheduling}: " + json.dumps(ratios_1khz))
+                ratios = {**ratios, "rmse_ratio_vs_inprocess_1khz": ratios_1khz["rmse_ratio_vs_inprocess_1khz"], "commands_lost": ratios["commands_lost"] + ratios_1khz["commands_lost"]}
+                rows.append((condition, scheduling, stress, loops, ratios))
+    print(done_when_table(rows))
+
+
+def done_when_table(rows: list) -> str:
+    """The issue's "Done when" figures, one row per condition, each against its target (✓ / ✗): quiet, late
+    ≤ 1 per 10⁴ at 500 Hz and ≤ 10 at 1 kHz; loaded, ≤ 100 (1 %) at 500 Hz, 0 lost and 0 held (a hold is
+    spurious: the controller never stopped); the admittance's rmse ratio ≤ 1.10 at both rates."""
+    mark = lambda ok: "✓" if ok else "✗"
+    lines = [
+        "| condition | late per 10⁴, 500 Hz | 1 kHz | held per 10⁴, 500 Hz / 1 kHz | lost | round trip p99 ms, 500 Hz / 1 kHz | admittance rmse ratio, 500 Hz | 1 kHz | late by segment (out, hand-off, compute, back, unanswered), 500 Hz + 1 kHz | longest GC ms, plant / controller |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for condition, scheduling, stress, loops, ratios in rows:
+        slow, fast = loops[500.0], loops[1000.0]
+        late_target = (100.0, math.inf) if stress else (1.0, 10.0)
+        lost = slow["commands_lost"] + fast["commands_lost"] + ratios["commands_lost"]
+        held = (slow["held_per_1e4"], fast["held_per_1e4"])
+        blame = [slow["late_by_segment"][name] + fast["late_by_segment"][name] for name in (*SEGMENTS, "unanswered")]
+        gc_ms = (max(slow["gc_ms_max"]["plant"], fast["gc_ms_max"]["plant"]), max(slow["gc_ms_max"]["controller"], fast["gc_ms_max"]["controller"]))
+        lines.append(
+            f"| {condition}, {scheduling} | {slow['late_per_1e4']:.0f} {mark(slow['late_per_1e4'] <= late_target[0])} | {fast['late_per_1e4']:.0f} {mark(fast['late_per_1e4'] <= late_target[1]) if not stress else ''} "
+            f"| {held[0]:.0f} / {held[1]:.0f} {mark(max(held) == 0)} | {lost} {mark(lost == 0)} | {slow['round_trip_ms_p99']:.2f} / {fast['round_trip_ms_p99']:.2f} "
+            f"| {ratios['rmse_ratio_vs_inprocess']:.3f} {mark(ratios['rmse_ratio_vs_inprocess'] <= 1.10)} | {ratios['rmse_ratio_vs_inprocess_1khz']:.3f} {mark(ratios['rmse_ratio_vs_inprocess_1khz'] <= 1.10)} "
+            f"| {', '.join(map(str, blame))} | {gc_ms[0]:.1f} / {gc_ms[1]:.1f} |"
+        )
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

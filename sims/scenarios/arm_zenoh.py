@@ -12,60 +12,16 @@ ratio, 1 when every command is on time) and at 1 kHz (the rate's cost).
 
 from __future__ import annotations
 
-import socket
-import tempfile
-import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from platforms.arm.model import HOME
-from sims.plants.arm import ArmSim, build_arm_model
 from sims.rigs.arm import log_arm_trace_scene
-from sims.rigs.hand_guiding import AdmittanceGuidance, admittance_figures, guide
+from sims.rigs.hand_guiding import AdmittanceGuidance, guide
+from sims.rigs.networked_guidance import ZENOH_RATE, networked_admittance, tracking_figures
 from sims.rigs.tunings import ARM_PERIOD
 from sims.scenarios import RunOptions, register
-from sims.tooling.ports import free_port
-from sims.tooling.processes import child_process, interact_command, last_json_line, read
 from sims.tooling.report import ScenarioReport, at_most, equal, reported
-
-ZENOH_RATE = 500.0  # [Hz]
-
-
-def networked_admittance(duration: float = 8.0, progress=None, *, scheduling: tuple[str, ...] = ()) -> dict:
-    """Run plant and controller as two processes (both with the options ``scheduling``, e.g.
-    ``("--sched-fifo", "0")`` for ordinary scheduling); the plant's trace and both summaries."""
-    endpoint = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
-    wall_limit = 4 * duration + 30.0
-    with tempfile.TemporaryDirectory() as folder:
-        trace_path = Path(folder) / "trace.npz"
-        server_arguments = ["arm-server", *scheduling, "--listen", endpoint, "--rate", str(ZENOH_RATE), "--hand", "guide", "--duration", str(duration)]
-        server_arguments += ["--wait-for-controller", "30", "--max-wall-time", str(wall_limit), "--trace", str(trace_path)]
-        controller_arguments = ["controller", *scheduling, "--connect", endpoint, "--law", "admittance", "--max-wall-time", str(wall_limit + 30)]
-        with child_process(interact_command(*server_arguments)) as server, child_process(interact_command(*controller_arguments)) as controller:
-            started = time.monotonic()
-            while server.poll() is None and time.monotonic() - started < wall_limit + 30:
-                if progress is not None:
-                    progress.update(min(time.monotonic() - started, duration), duration)
-                time.sleep(0.1)
-            try:
-                controller.wait(timeout=10.0)
-            except Exception:
-                pass
-            if server.returncode != 0 or not trace_path.exists():
-                raise RuntimeError(f"arm-server failed ({server.returncode}): {read(server.log)[-2000:]}")
-            plant = last_json_line(read(server.out))
-            remote = last_json_line(read(controller.out))
-        trace = dict(np.load(trace_path))
-    return {"plant": plant, "controller": remote, "trace": trace}
-
-
-def tracking_figures(trace: dict, period: float) -> AdmittanceGuidance:
-    """arm-admittance's figures from a plant trace: the tool against the exact admittance response
-    to the hand force the plant applied."""
-    T_desired = ArmSim(build_arm_model(None), HOME).tool_tip_pose()
-    return admittance_figures(trace["time"], trace["hand_force"], trace["tool_position"], T_desired, 25.0)
 
 
 def _deviation_from(in_process, trace: dict) -> dict:
@@ -162,7 +118,7 @@ def run_arm_zenoh_admittance(options: RunOptions, report: ScenarioReport) -> Non
             options.recorder.log(f"arm_zenoh_admittance/{name}", float(trace["time"][k]), trace[name][k])
     log_arm_trace_scene(options.recorder, trace)
     figures = ZenohAdmittanceFigures(
-        networked=tracking_figures(trace, period),
+        networked=tracking_figures(trace),
         in_process_500hz=in_process.figures(),
         in_process_1khz=guide(duration, period=ARM_PERIOD, delay_ticks=1).figures(),
         commands_lost=plant["commands"]["lost"],
