@@ -8,7 +8,6 @@ a thread joined with a timeout, and a planted wake-up releases it if the watchdo
 
 from __future__ import annotations
 
-import socket
 import threading
 import time
 
@@ -17,26 +16,13 @@ import pytest
 
 from links.zenoh import wire
 from links.zenoh.controller import RemoteController
-from links.zenoh.endpoint import LinkEndpoint
 from links.zenoh.keys import RobotKeys
-from links.zenoh.session import loopback_pair
-from sims.tooling.ports import free_port
 
 pytestmark = [pytest.mark.network]
 
-KEYS = RobotKeys("test", "channel")
+KEYS = RobotKeys("test", "arm")  # the pair's (conftest)
 STATES = frozenset((wire.Kind.JOINT_STATE,))
 ZERO = np.zeros(6)
-
-
-@pytest.fixture
-def pair():
-    plant_options, controller_options = loopback_pair(free_port(socket.SOCK_STREAM))
-    plant = LinkEndpoint(plant_options, KEYS)
-    controller = LinkEndpoint(controller_options, KEYS)
-    yield plant, controller
-    controller.close()
-    plant.close()
 
 
 def _receive_in_thread(channel) -> tuple[threading.Thread, list]:
@@ -95,7 +81,7 @@ def test_a_wake_up_never_leaves_the_session(pair) -> None:
     assert heard == []
 
 
-def test_a_controller_on_the_channel_notices_its_plant_fall_silent(pair) -> None:
+def test_a_controller_on_the_channel_notices_its_plant_fall_silent(pair, stand_in_plant) -> None:
     """The plant's token stays alive but its states stop after 5: the controller, blocked in the channel, ends
     with "the plant is lost" about silence_timeout (0.3 s) after the last state, having answered all 5."""
     from interaction.types import TorqueCommand
@@ -106,11 +92,7 @@ def test_a_controller_on_the_channel_notices_its_plant_fall_silent(pair) -> None
             return TorqueCommand(np.zeros(6))
 
     plant, controller = pair
-    commands = plant.inbox(KEYS.command, frozenset((wire.Kind.TORQUE_COMMAND,)), backlog=16, joints=6)
-    plant.serve_json(KEYS.status, lambda: {"period": 0.002, "delay_ticks": 1, "owner": None})
-    states = plant.publisher(KEYS.state)
-    controllers = plant.presence(KEYS.alive_controller)
-    plant.declare_presence(KEYS.alive_plant)
+    commands, states, controllers = stand_in_plant.commands, stand_in_plant.states, stand_in_plant.controllers
     remote = RemoteController(controller, lambda first, period, actuation_delay: Still(), params={"law": "still"})
     summary: dict = {}
     thread = threading.Thread(target=lambda: summary.update(remote.run(max_wall_time=20.0, plant_timeout=5.0, silence_timeout=0.3)), daemon=True)

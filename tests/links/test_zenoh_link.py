@@ -12,6 +12,7 @@ import struct
 import subprocess
 import threading
 import time
+from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -25,7 +26,7 @@ from links.zenoh.endpoint import LinkEndpoint, PeerNotFound
 from links.zenoh.keys import RobotKeys, ros2_data_key
 from links.zenoh.ros2 import TOPICS, TYPESTORE, Ros2Mirror, joint_state_cdr, pose_stamped_cdr, twist_stamped_cdr, wrench_stamped_cdr
 from links.zenoh.sequence import SequenceTracker
-from links.zenoh.session import SessionOptions, TlsFiles, loopback_pair
+from links.zenoh.session import SessionOptions, TlsFiles
 from sims.rigs.link_probes import MANGLES
 from sims.tooling.ports import free_port
 
@@ -54,16 +55,6 @@ def _connects(options: SessionOptions) -> bool:
         return _wait_for(lambda: bool(list(client.session.info.peers_zid())), 1.5)
     finally:
         client.close()
-
-
-@pytest.fixture
-def pair():
-    plant_options, controller_options = loopback_pair(free_port(socket.SOCK_STREAM))
-    plant = LinkEndpoint(plant_options, KEYS)
-    controller = LinkEndpoint(controller_options, KEYS)
-    yield plant, controller
-    controller.close()
-    plant.close()
 
 
 # ---------------------------------------------------------------------------- wire layout
@@ -225,18 +216,14 @@ def _factory(law: str):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("law", ["impedance", "admittance", "raising"])
-def test_the_remote_controller_loop_survives_wire_valid_extreme_states(pair, law) -> None:
+def test_the_remote_controller_loop_survives_wire_valid_extreme_states(pair, stand_in_plant, law) -> None:
     """States with 1e150 joint positions, velocities, efforts or wrench, between normal ones: the controller never
     publishes a non-finite command (the plant's inbox finds none malformed), a step that raises is counted, and the loop
     goes on answering the normal states after them."""
     from platforms.arm.model import HOME
 
     plant, controller = pair
-    commands = plant.inbox(KEYS.command, frozenset((wire.Kind.TORQUE_COMMAND, wire.Kind.SERVO_COMMAND)), backlog=1024, joints=6)
-    plant.serve_json(KEYS.status, lambda: {"period": 0.002, "delay_ticks": 1, "owner": None})
-    states = plant.publisher(KEYS.state)
-    controllers = plant.presence(KEYS.alive_controller)
-    plant.declare_presence(KEYS.alive_plant)
+    commands, states, controllers = stand_in_plant.commands, stand_in_plant.states, stand_in_plant.controllers
     remote = RemoteController(controller, _factory(law), params={"law": law})
     summary: dict = {}
     thread = threading.Thread(target=lambda: summary.update(remote.run(max_wall_time=60.0, plant_timeout=5.0, silence_timeout=1.0)))
@@ -286,9 +273,9 @@ def test_cdr_mirror_is_readable_by_an_independent_decoder(cdr_reader, pair) -> N
     plant, controller = pair
     mirror = Ros2Mirror(plant.session, KEYS, domain=3)
     received: dict[str, list] = {"joint_states": [], "tool_wrench": [], "tool_pose": [], "tool_twist": []}
-    for name in received:
+    for name, samples in received.items():
         key = mirror.key(name)
-        controller.session.declare_subscriber(key, lambda sample, name=name: received[name].append((sample.payload.to_bytes(), sample.attachment.to_bytes())))
+        controller.session.declare_subscriber(key, lambda sample, samples=samples: samples.append((sample.payload.to_bytes(), sample.attachment.to_bytes())))
     time.sleep(0.3)
     q, dq, tau, w = (np.round(RNG.normal(size=6), 6) for _ in range(4))
     names = ["j1", "j2", "j3", "j4", "j5", "j6"]
@@ -373,8 +360,8 @@ def test_tls_with_a_certificate_authority(tmp_path) -> None:
 class _FreezeWitness:
     """A law that notes, at each build and each step, how many objects the collector has frozen."""
 
-    built: list[int] = []
-    stepped: list[int] = []
+    built: ClassVar[list[int]] = []
+    stepped: ClassVar[list[int]] = []
 
     def __init__(self, first, period, actuation_delay) -> None:
         import gc
@@ -393,7 +380,7 @@ class _FreezeWitness:
         raise NotImplementedError  # never queried here
 
 
-def test_the_controller_freezes_the_collector_once_its_first_law_is_warmed_up(pair) -> None:
+def test_the_controller_freezes_the_collector_once_its_first_law_is_warmed_up(pair, stand_in_plant) -> None:
     """Nothing is frozen while the first law is built and warmed up (the throwaway compile runs and the real one's
     build); from its first answered step on the start-up's objects are, and the summary says how many."""
     import gc
@@ -404,11 +391,7 @@ def test_the_controller_freezes_the_collector_once_its_first_law_is_warmed_up(pa
     _FreezeWitness.built.clear()
     _FreezeWitness.stepped.clear()
     plant, controller = pair
-    commands = plant.inbox(KEYS.command, frozenset((wire.Kind.TORQUE_COMMAND,)), backlog=16, joints=6)
-    plant.serve_json(KEYS.status, lambda: {"period": 0.002, "delay_ticks": 1, "owner": None})
-    states = plant.publisher(KEYS.state)
-    controllers = plant.presence(KEYS.alive_controller)
-    plant.declare_presence(KEYS.alive_plant)
+    commands, states, controllers = stand_in_plant.commands, stand_in_plant.states, stand_in_plant.controllers
     remote = RemoteController(controller, _FreezeWitness, params={"law": "witness"})
     summary: dict = {}
     thread = threading.Thread(target=lambda: summary.update(remote.run(max_wall_time=5.0, plant_timeout=5.0, silence_timeout=0.3)))
