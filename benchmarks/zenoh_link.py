@@ -11,12 +11,12 @@ JOINT_STATE messages (the wire format) at 500 Hz over Zenoh TCP to a subscriber 
 SCHED_FIFO 50 (ordinary scheduling where refused), stamped when the message is in the hands of
 (a) Zenoh's callback thread (decoded there: the floor), (b) the control thread woken by the
 package's ``Inbox`` (decoded on the callback thread, a condition variable's hand-off: what
-``interact controller`` does), (c) the control thread blocked in a ``queue.SimpleQueue``'s
+``interact controller`` did before, and the plant does), (c) the control thread blocked in a ``queue.SimpleQueue``'s
 ``get(timeout)`` that the callback fills with the payload's bytes (decoded in the control thread),
-(d) the control thread blocked in a FIFO handler channel's ``recv()`` (decoded in the control
-thread: no Python on Zenoh's thread; ``recv()`` takes no timeout, and undeclaring the subscriber
-from another thread while it blocks fails with "Already borrowed" in zenoh 1.x, so a loop on it
-cannot notice a lost plant). The four alternate in
+(d) the control thread blocked in a bare FIFO handler channel's ``recv()`` (decoded in the control
+thread: no Python on Zenoh's thread; ``recv()`` takes no timeout), (e) the package's
+:class:`~links.zenoh.channel.WakeableChannel` (a ring channel and its watchdog: what ``interact
+controller`` does). The five alternate in
 blocks, so a busy host's load falls on each alike.
 
 Closed loop: ``interact arm-server`` and ``interact controller --law impedance`` (torque
@@ -102,7 +102,7 @@ def subscriber(transport: str, port: int, count: int) -> None:
     print(json.dumps(latencies[:count]), flush=True)
 
 
-RECEIVE_PATHS = ("callback", "inbox", "queue", "channel")
+RECEIVE_PATHS = ("callback", "inbox", "queue", "channel", "wakeable")
 
 
 def receive_subscriber(path: str, port: int, count: int) -> None:
@@ -148,11 +148,19 @@ def receive_subscriber(path: str, port: int, count: int) -> None:
                 note(wire.decode(payloads.get(timeout=0.1)))
             except queue.Empty:  # where a controller checks that its plant is alive
                 continue
-    else:
+    elif path == "channel":
         subscriber_ = session.declare_subscriber("bench/state", zenoh.handlers.FifoChannel(64))
         print("ready", flush=True)
         while len(latencies) < count:
             note(wire.decode(subscriber_.recv().payload.to_bytes()))
+    else:
+        from links.zenoh.channel import WakeableChannel
+
+        subscriber_ = WakeableChannel(session, "bench/state", frozenset((wire.Kind.JOINT_STATE,)), joints=6)
+        print("ready", flush=True)
+        while len(latencies) < count:
+            for _, message in subscriber_.receive():
+                note(message)
     subscriber_.undeclare()
     session.close()
     print(json.dumps(latencies[:count]), flush=True)
