@@ -40,8 +40,8 @@ plant is free (``owner`` null in the status) and whoever speaks next takes over 
 controller is a new stream).
 
 It runs in real time: a late or missing controller costs what it would cost real hardware. The
-objects alive when the loop starts are frozen out of the garbage collector (:mod:`links.collector`),
-so no full collection walks them between two ticks. Status
+objects alive once the server is built are frozen out of the garbage collector
+(:mod:`links.collector`), so no full collection walks them between two ticks. Status
 (JSON) answers queries on ``<ns>/<robot>/status`` and is published there at 10 Hz; with a ROS 2
 domain the plant also mirrors its state as ROS 2 CDR (:mod:`links.zenoh.ros2`).
 """
@@ -211,8 +211,8 @@ class PlantServer:
         self._scheduling = current_scheduling().as_json()
         self.collections = CollectorPauses()
         """The garbage collections during :meth:`run`."""
-        self.frozen_objects = 0
-        """How many objects the collector skips: those alive when :meth:`run` started (:mod:`links.collector`)."""
+        self.frozen_objects = freeze_after_warmup()
+        """How many objects the collector skips: those alive once the server is built (:mod:`links.collector`)."""
         endpoint.serve_json(keys.status, self.status)  # once status() has everything it reads
         endpoint.declare_presence(keys.alive_plant)  # last: whoever sees it can already query and hear us
 
@@ -338,7 +338,6 @@ class PlantServer:
         """
         if wait_for_controller > 0 and not self.controller.wait_alive(wait_for_controller):
             raise PeerNotFound("controller", self.endpoint.keys.alive_controller, wait_for_controller)
-        self.frozen_objects = freeze_after_warmup()
         with self.collections:
             self._serve(duration, max_wall_time, wait_for_controller)
         self._publish_state()  # the final state, so a controller sees the end

@@ -192,8 +192,8 @@ class _FreezeWitnessPlant(RecordingPlant):
         super().hold(period)
 
 
-def test_the_server_freezes_the_collector_before_its_first_tick() -> None:
-    """From the first tick on (waiting included), the objects alive when the loop started are frozen out of the
+def test_the_server_freezes_the_collector_once_built() -> None:
+    """From the first tick on (waiting included), the objects alive once the server was built are frozen out of the
     collector, and the status says how many."""
     gc.unfreeze()
     try:
