@@ -11,9 +11,8 @@ from links.collector import CollectorPauses, freeze_after_warmup
 
 @pytest.fixture
 def unfrozen():
-    """Each test starts and ends with nothing frozen (the collector's state is the process's)."""
-    gc.unfreeze()
-    yield
+    """Each test starts with nothing frozen (the collector's state is the process's; left as the test leaves it:
+    the plant servers other tests build freeze it anyway, and each unfreeze costs the next freeze a full walk)."""
     gc.unfreeze()
 
 

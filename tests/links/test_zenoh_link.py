@@ -405,7 +405,6 @@ def test_the_controller_freezes_the_collector_once_its_first_law_is_warmed_up(pa
             assert _wait_for(lambda seq=seq: commands.counts()["received"] > seq, 3.0), (remote.states.counts(), remote.answered, remote.ended)
     finally:
         thread.join(timeout=5.0)
-        gc.unfreeze()
     assert not thread.is_alive() and summary["answered"] == 2
     assert _FreezeWitness.built == [0, 0] and _FreezeWitness.stepped[:3] == [0, 0, 0]  # the compile's scratch law, then the real one
     assert min(_FreezeWitness.stepped[3:]) > 1000 and summary["frozen_objects"] > 1000  # (frozen objects that die leave the count)

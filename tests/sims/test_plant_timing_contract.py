@@ -104,7 +104,7 @@ def _serve(delay_ticks: int, ticks: int, answer, plant: RecordingPlant | None = 
     def guarded() -> None:
         try:
             controller()
-        except BaseException as error:  # the test fails on it below: a dead controller would pass as silence
+        except BaseException as error:  # noqa: BLE001 (the test fails on it below: a dead controller would pass as silence)
             failures.append(error)
 
     thread = threading.Thread(target=guarded, daemon=True)
@@ -196,10 +196,7 @@ def test_the_server_freezes_the_collector_once_built() -> None:
     """From the first tick on (waiting included), the objects alive once the server was built are frozen out of the
     collector, and the status says how many."""
     gc.unfreeze()
-    try:
-        plant, status, _ = _serve(1, 10, lambda seq: [(0.0, seq)], _FreezeWitnessPlant())
-    finally:
-        gc.unfreeze()
+    plant, status, _ = _serve(1, 10, lambda seq: [(0.0, seq)], _FreezeWitnessPlant())
     assert len(plant.frozen) == 10 and min(plant.frozen) > 1000 and status["frozen_objects"] > 1000
 
 
