@@ -11,19 +11,23 @@ JOINT_STATE messages (the wire format) at 500 Hz over Zenoh TCP to a subscriber 
 SCHED_FIFO 50 (ordinary scheduling where refused), stamped when the message is in the hands of
 (a) Zenoh's callback thread (decoded there: the floor), (b) the control thread woken by the
 package's ``Inbox`` (decoded on the callback thread, a condition variable's hand-off: what
-``interact controller`` does), (c) the control thread blocked in a ``queue.SimpleQueue``'s
+``interact controller`` did before, and the plant does), (c) the control thread blocked in a ``queue.SimpleQueue``'s
 ``get(timeout)`` that the callback fills with the payload's bytes (decoded in the control thread),
-(d) the control thread blocked in a FIFO handler channel's ``recv()`` (decoded in the control
-thread: no Python on Zenoh's thread; ``recv()`` takes no timeout, and undeclaring the subscriber
-from another thread while it blocks fails with "Already borrowed" in zenoh 1.x, so a loop on it
-cannot notice a lost plant). The four alternate in
+(d) the control thread blocked in a bare FIFO handler channel's ``recv()`` (decoded in the control
+thread: no Python on Zenoh's thread; ``recv()`` takes no timeout), (e) the package's
+:class:`~links.zenoh.channel.WakeableChannel` (a ring channel and its watchdog: what ``interact
+controller`` does). The five alternate in
 blocks, so a busy host's load falls on each alike.
 
 Closed loop: ``interact arm-server`` and ``interact controller --law impedance`` (torque
 interface) for 10⁴ ticks; a late command is one not in by the tick it is due (the period after its
 state, :mod:`sims.servers.plant_server`).
-Then ``interact run arm-zenoh-admittance``: its tracking rmse over the in-process run's at 500 Hz
-and 1 kHz, both under the plant's timing contract. With ``--stress N`` both run twice, quiet and with
+Each run's plant and controller traces say where every late command lost its time (the state's
+trip, the hand-off to the control thread, the step, the command's trip; or the state went
+unanswered, superseded by a newer one) and how long the garbage collector stopped either process.
+Then ``interact run arm-zenoh-admittance`` (500 Hz) and the same guidance over Zenoh at 1 kHz: the
+tracking rmse over the in-process run's at the same rate, under the plant's timing contract. The
+last table holds the issue's "Done when" figures, each against its target. With ``--stress N`` all run twice, quiet and with
 N CPU-bound background processes (started and stopped here), so a busy host's cost is measured in one
 run; with ``--ordinary`` each also runs under ordinary scheduling besides SCHED_FIFO 50 (the
 children's ``--sched-fifo``, through ``$INTERACT_SCHED_FIFO``).
@@ -37,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import socket
 import struct
@@ -97,7 +102,7 @@ def subscriber(transport: str, port: int, count: int) -> None:
     print(json.dumps(latencies[:count]), flush=True)
 
 
-RECEIVE_PATHS = ("callback", "inbox", "queue", "channel")
+RECEIVE_PATHS = ("callback", "inbox", "queue", "channel", "wakeable")
 
 
 def receive_subscriber(path: str, port: int, count: int) -> None:
@@ -143,11 +148,19 @@ def receive_subscriber(path: str, port: int, count: int) -> None:
                 note(wire.decode(payloads.get(timeout=0.1)))
             except queue.Empty:  # where a controller checks that its plant is alive
                 continue
-    else:
+    elif path == "channel":
         subscriber_ = session.declare_subscriber("bench/state", zenoh.handlers.FifoChannel(64))
         print("ready", flush=True)
         while len(latencies) < count:
             note(wire.decode(subscriber_.recv().payload.to_bytes()))
+    else:
+        from links.zenoh.channel import WakeableChannel
+
+        subscriber_ = WakeableChannel(session, "bench/state", frozenset((wire.Kind.JOINT_STATE,)), joints=6)
+        print("ready", flush=True)
+        while len(latencies) < count:
+            for _, message in subscriber_.receive():
+                note(message)
     subscriber_.undeclare()
     session.close()
     print(json.dumps(latencies[:count]), flush=True)
@@ -227,15 +240,78 @@ def one_way(transport: str, count: int = 5000, rate: float = 1000.0) -> dict[str
     return {"p50_us": float(np.median(latencies)), "p99_us": float(np.percentile(latencies, 99)), "max_us": float(latencies.max()), "n": len(latencies)}
 
 
-def closed_loop(rate: float, seconds: float) -> dict[str, float]:
+SEGMENTS = ("out", "hand_off", "compute", "back")
+"""A round trip's parts: the state's trip (put on the plant → in the controller's inbox), Zenoh's
+thread → the control thread, the step (taken → command put), the command's trip (put → in the
+plant's inbox). Their sum must fit in the time from the state's tick to the next (one period)."""
+
+
+def late_anatomy(plant: dict, controller: dict) -> dict:
+    """Where each late command's time went: per late tick, the segment of :data:`SEGMENTS` that
+    overran its median the most, counted; each segment's p50 and p99 over all answered states
+    [µs]; the controller's longest silence (between two commands put) [ms]; how many late commands
+    coincided with a garbage collection in either process (one that overlapped the state's round
+    trip); and each process's longest collection once serving [ms] (the controller's after its first
+    answer: before it, its warm-up's)."""
+    ticks = len(plant["state_sent"])
+    sent_at = np.asarray(plant["state_sent"])
+    arrived_at = np.full(ticks, np.nan)
+    for answers, arrival in zip(plant["command_answers"].astype(int), plant["command_arrived"], strict=True):
+        if answers < ticks and np.isnan(arrived_at[answers]):
+            arrived_at[answers] = arrival
+    seq = controller["seq"].astype(int)
+    keep = seq < ticks - 1
+    seq = seq[keep]
+    parts = {
+        "out": controller["arrived"][keep] - sent_at[seq],
+        "hand_off": controller["woke"][keep] - controller["arrived"][keep],
+        "compute": controller["sent"][keep] - controller["woke"][keep],
+        "back": arrived_at[seq] - controller["sent"][keep],
+    }
+    from links.zenoh.wire import PlantMode
+
+    late_ticks = np.flatnonzero(~plant["fresh"].astype(bool) & (plant["mode"] != int(PlantMode.WAITING)))
+    late_states = set((late_ticks - 1).tolist())
+    rows = np.flatnonzero(np.isin(seq, list(late_states)))
+    medians = {name: float(np.nanmedian(values)) for name, values in parts.items()}
+    blame = dict.fromkeys(SEGMENTS, 0)
+    blame["unanswered"] = len(late_states) - len(rows)
+    for row in rows:
+        overrun = {name: np.nan_to_num(parts[name][row] - medians[name], nan=np.inf) for name in SEGMENTS}
+        blame[max(overrun, key=overrun.get)] += 1
+    serving = controller["sent"][0] if len(seq) else np.inf  # the controller's own collections before its first answer are its warm-up (the freeze's)
+    pauses = {
+        "plant": plant["gc_seconds"],
+        "controller": controller["gc_seconds"][controller["gc_started"] > serving],
+    }
+    collections = [(start, start + seconds) for source in (plant, controller) for start, seconds in zip(source["gc_started"], source["gc_seconds"], strict=True) if start > serving]
+    during_gc = sum(any(start < (arrived_at[seq[row]] if np.isfinite(arrived_at[seq[row]]) else np.inf) and end > sent_at[seq[row]] for start, end in collections) for row in rows)
+    gaps = np.diff(controller["sent"]) * 1e3
+    return {
+        "late_by_segment": blame,
+        "late_during_gc": during_gc,
+        "segments_us": {name: {"p50": 1e6 * medians[name], "p99": 1e6 * float(np.nanpercentile(values, 99))} for name, values in parts.items()},
+        "controller_silence_ms_max": float(gaps.max()) if len(gaps) else None,
+        "gc_ms_max": {side: 1e3 * float(max(seconds, default=0.0)) for side, seconds in pauses.items()},
+    }
+
+
+def closed_loop(rate: float, seconds: float, anatomy: bool = True) -> dict[str, float]:
+    import tempfile
+
     from sims.tooling.ports import free_port
     from sims.tooling.processes import child_process, interact_command, last_json_line, read
 
     endpoint = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
-    server = interact_command("arm-server", "--listen", endpoint, "--rate", str(rate), "--duration", str(seconds), "--wait-for-controller", "30", "--max-wall-time", str(4 * seconds + 30))
-    with child_process(server) as plant, child_process(interact_command("controller", "--connect", endpoint, "--law", "impedance")):
-        plant.wait(timeout=4 * seconds + 60)
-        status = last_json_line(read(plant.out))
+    with tempfile.TemporaryDirectory() as folder:
+        traces = (f"{folder}/plant.npz", f"{folder}/controller.npz")
+        server = interact_command("arm-server", "--listen", endpoint, "--rate", str(rate), "--duration", str(seconds), "--wait-for-controller", "30", "--max-wall-time", str(4 * seconds + 30), "--trace", traces[0])
+        with child_process(server) as plant, child_process(interact_command("controller", "--connect", endpoint, "--law", "impedance", "--trace", traces[1])) as controller:
+            plant.wait(timeout=4 * seconds + 60)
+            status = last_json_line(read(plant.out))
+            controller.wait(timeout=30)
+            summary = last_json_line(read(controller.out))
+        parts = late_anatomy(dict(np.load(traces[0])), dict(np.load(traces[1]))) if anatomy else {}
     ticks = status["tick"]
     return {
         "rate_hz": rate,
@@ -247,6 +323,8 @@ def closed_loop(rate: float, seconds: float) -> dict[str, float]:
         "commands_lost": status["commands"]["lost"],
         "slips_per_1e4": 1e4 * status["slips"] / ticks,
         "sched_fifo": status["scheduling"]["sched_fifo"],
+        "controller_compute_us_p50": summary["compute_us_p50"],
+        **parts,
     }
 
 
@@ -256,8 +334,25 @@ def admittance_ratios() -> dict[str, float]:
 
     result = subprocess.run(interact_command("run", "arm-zenoh-admittance", "--json"), capture_output=True, text=True, timeout=300, check=False)
     metrics = json.loads(result.stdout)["metrics"]
-    names = ("rmse_ratio_vs_inprocess", "rmse_ratio_vs_inprocess_1khz", "late_commands_per_1e4_ticks", "held_ticks", "commands_lost", "deviation_while_kept_m", "contract_kept_ticks", "plant_sched_fifo")
+    names = ("rmse_ratio_vs_inprocess", "late_commands_per_1e4_ticks", "held_ticks", "commands_lost", "deviation_while_kept_m", "contract_kept_ticks", "plant_sched_fifo")
     return {name: metrics[name]["value"] for name in names}
+
+
+def networked_admittance_1khz(duration: float = 8.0) -> dict[str, float]:
+    """arm-admittance over Zenoh at 1 kHz (the scenario runs 500 Hz) against the in-process run at 1 kHz under
+    the same one-period contract: the rmse ratio, late and held ticks, commands lost."""
+    from sims.rigs.hand_guiding import guide
+    from sims.rigs.networked_guidance import networked_admittance, tracking_figures
+
+    run = networked_admittance(duration, rate=1000.0)
+    plant = run["plant"]
+    in_process = guide(duration, period=1e-3, delay_ticks=1).figures()
+    return {
+        "rmse_ratio_vs_inprocess_1khz": tracking_figures(run["trace"]).tracking_rmse_m / in_process.tracking_rmse_m,
+        "late_per_1e4": 1e4 * plant["late_commands"] / plant["tick"],
+        "held_ticks": plant["held_ticks"],
+        "commands_lost": plant["commands"]["lost"],
+    }
 
 
 def main() -> None:
@@ -292,15 +387,49 @@ def main() -> None:
     from sims.tooling.processes import cpu_stress
 
     schedulings = {"SCHED_FIFO 50": "50", "ordinary": "0"} if args.ordinary else {"SCHED_FIFO 50": "50"}
+    rows = []
     for stress in (0, args.stress) if args.stress else (0,):
         with cpu_stress(stress):
-            condition = f"{stress} CPU-bound background processes" if stress else "quiet"
+            condition = f"{stress} CPU-bound" if stress else "quiet"
             for scheduling, priority in schedulings.items():
                 os.environ["INTERACT_SCHED_FIFO"] = priority  # the children's --sched-fifo
-                print(f"closed loop, {condition}, {scheduling}: arm-server + controller --law impedance, 10⁴ ticks")
+                print(f"closed loop, {condition}, {scheduling}: arm-server + controller --law impedance, 10⁴ ticks (load {os.getloadavg()[0]:.1f})")
+                loops = {}
                 for rate in (500.0, 1000.0):
-                    print("  " + json.dumps(closed_loop(rate, 1e4 / rate)))
-                print(f"arm-zenoh-admittance, {condition}, {scheduling}: " + json.dumps(admittance_ratios()))
+                    loops[rate] = closed_loop(rate, 1e4 / rate)
+                    print("  " + json.dumps(loops[rate]))
+                ratios = admittance_ratios()
+                print(f"arm-zenoh-admittance, {condition}, {scheduling}: " + json.dumps(ratios))
+                ratios_1khz = networked_admittance_1khz()
+                print(f"arm-admittance over Zenoh at 1 kHz, {condition}, {scheduling}: " + json.dumps(ratios_1khz))
+                ratios = {**ratios, "rmse_ratio_vs_inprocess_1khz": ratios_1khz["rmse_ratio_vs_inprocess_1khz"], "commands_lost": ratios["commands_lost"] + ratios_1khz["commands_lost"]}
+                rows.append((condition, scheduling, stress, loops, ratios))
+    print(done_when_table(rows))
+
+
+def done_when_table(rows: list) -> str:
+    """The issue's "Done when" figures, one row per condition, each against its target (✓ / ✗): quiet, late
+    ≤ 1 per 10⁴ at 500 Hz and ≤ 10 at 1 kHz; loaded, ≤ 100 (1 %) at 500 Hz, 0 lost and 0 held (a hold is
+    spurious: the controller never stopped); the admittance's rmse ratio ≤ 1.10 at both rates."""
+    mark = lambda ok: "✓" if ok else "✗"
+    lines = [
+        "| condition | late per 10⁴, 500 Hz | 1 kHz | held per 10⁴, 500 Hz / 1 kHz | lost | round trip p99 ms, 500 Hz / 1 kHz | admittance rmse ratio, 500 Hz | 1 kHz | late by segment (out, hand-off, compute, back, unanswered), 500 Hz + 1 kHz | longest GC ms, plant / controller |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for condition, scheduling, stress, loops, ratios in rows:
+        slow, fast = loops[500.0], loops[1000.0]
+        late_target = (100.0, math.inf) if stress else (1.0, 10.0)
+        lost = slow["commands_lost"] + fast["commands_lost"] + ratios["commands_lost"]
+        held = (slow["held_per_1e4"], fast["held_per_1e4"])
+        blame = [slow["late_by_segment"][name] + fast["late_by_segment"][name] for name in (*SEGMENTS, "unanswered")]
+        gc_ms = (max(slow["gc_ms_max"]["plant"], fast["gc_ms_max"]["plant"]), max(slow["gc_ms_max"]["controller"], fast["gc_ms_max"]["controller"]))
+        lines.append(
+            f"| {condition}, {scheduling} | {slow['late_per_1e4']:.0f} {mark(slow['late_per_1e4'] <= late_target[0])} | {fast['late_per_1e4']:.0f} {mark(fast['late_per_1e4'] <= late_target[1]) if not stress else ''} "
+            f"| {held[0]:.0f} / {held[1]:.0f} {mark(max(held) == 0)} | {lost} {mark(lost == 0)} | {slow['round_trip_ms_p99']:.2f} / {fast['round_trip_ms_p99']:.2f} "
+            f"| {ratios['rmse_ratio_vs_inprocess']:.3f} {mark(ratios['rmse_ratio_vs_inprocess'] <= 1.10)} | {ratios['rmse_ratio_vs_inprocess_1khz']:.3f} {mark(ratios['rmse_ratio_vs_inprocess_1khz'] <= 1.10)} "
+            f"| {', '.join(map(str, blame))} | {gc_ms[0]:.1f} / {gc_ms[1]:.1f} |"
+        )
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":

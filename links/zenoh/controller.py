@@ -7,9 +7,14 @@ order, so its integrators (an admittance's compliant frame, a force loop's integ
 resolved-rate reference) advance exactly as the plant's clock did; only the newest is answered
 (the others are counted ``superseded``): a controller never answers old data, and never loses
 time either. The controller is built from the first state it receives, so a law can start from
-where the arm is (bumpless: its first command is what holds the arm still).
+where the arm is (bumpless: its first command is what holds the arm still). Once the first law is
+built and warmed up, the objects alive are frozen out of the garbage collector
+(:mod:`links.collector`): a full collection of them took 25–30 ms here, past the plant's 20 ms
+torque deadline.
 
-Presence: the subscriber is declared before this side's liveliness token
+States are received in the control thread from a Zenoh handler channel
+(:class:`~links.zenoh.channel.WakeableChannel`: no Python on Zenoh's thread, its watchdog wakes a
+loop whose plant fell silent). Presence: the subscriber is declared before this side's liveliness token
 (``alive/controller/<stream>``), so when the plant sees the controller it can already hear it. The
 loop ends when the plant's token vanishes, after ``max_wall_time``, or when no state came for
 ``silence_timeout``.
@@ -42,6 +47,7 @@ from interaction.errors import ConfigurationError, InteractionError
 from interaction.gains import ImpedanceGains
 from interaction.spatial import rotation_from_wxyz
 from interaction.types import TorqueCommand, WrenchCommand
+from links.collector import CollectorPauses, freeze_after_warmup
 from links.realtime import current_scheduling
 from links.zenoh import wire
 from links.zenoh.endpoint import LinkEndpoint, PeerNotFound
@@ -129,6 +135,15 @@ def timing_contract(status: dict) -> tuple[float, float]:
     return float(period), ticks * float(period)
 
 
+WAKE_AFTER = 0.1
+"""How long the control thread stays blocked on a silent plant before it looks at the plant's
+presence, its silence and the wall-time limit [s] (:class:`~links.zenoh.channel.WakeableChannel`)."""
+
+TIMING = ("seq", "arrived", "woke", "computed", "sent")
+"""What the controller notes per answered state: the state's seq, when the control thread took it
+from Zenoh's channel (``arrived``), when it began to answer it (``woke``), when the command was
+computed, when it was put."""
+
 STEP_ERRORS = (InteractionError, ArithmeticError, np.linalg.LinAlgError)
 """What a controller step may raise on a wire-valid but absurd state; the loop counts it and goes on."""
 
@@ -172,7 +187,7 @@ class RemoteController:
         self.endpoint = endpoint
         self.make_controller = make_controller
         self.params = params
-        self.states = endpoint.inbox(keys.state, frozenset((wire.Kind.JOINT_STATE, wire.Kind.BODY_STATE)), backlog=256, joints=joints)
+        self.states = endpoint.channel(keys.state, frozenset((wire.Kind.JOINT_STATE, wire.Kind.BODY_STATE)), joints=joints, wake_after=WAKE_AFTER)
         self._commands = endpoint.publisher(keys.command)
         self.plant = endpoint.presence(keys.alive_plant)
         self.wait = wait
@@ -190,7 +205,13 @@ class RemoteController:
         self.controller: PlatformController | None = None
         self.answered = 0
         self.superseded = 0
-        self.compute_seconds: list[float] = []
+        self.timing: dict[str, list[float]] = {name: [] for name in TIMING}
+        """Per answered state, :data:`TIMING`'s entries (``time.perf_counter()``, CLOCK_MONOTONIC on Linux:
+        one clock with the plant's trace on one host)."""
+        self.collections = CollectorPauses()
+        """The garbage collections during :meth:`run`."""
+        self.frozen_objects = 0
+        """How many objects the collector skips since the first law was built (:func:`~links.collector.freeze_after_warmup`)."""
         self._seq = 0
 
     def _params(self) -> dict:
@@ -223,6 +244,8 @@ class RemoteController:
         if self.controller is None:
             self._compile(state, period, actuation_delay)
             self.controller = self.make_controller(state, period, actuation_delay)
+            if not self.frozen_objects:  # once: a law rebuilt later stays collectable
+                self.frozen_objects = freeze_after_warmup()
         return self.controller.step(state)
 
     def _compile(self, state: MeasuredState, period: float, actuation_delay: float) -> None:
@@ -233,11 +256,11 @@ class RemoteController:
         for _ in range(3):
             scratch.step(state)
 
-    def _answer(self, messages: list[wire.JointStateMessage | wire.BodyStateMessage], period: float, actuation_delay: float) -> None:
-        started = time.perf_counter()
-        message = messages[-1]
+    def _answer(self, messages: list[tuple[float, wire.JointStateMessage | wire.BodyStateMessage]], period: float, actuation_delay: float) -> None:
+        woke = time.perf_counter()
+        arrived, message = messages[-1]
         try:
-            for earlier in messages[:-1]:
+            for _, earlier in messages[:-1]:
                 self._step(earlier, period, actuation_delay)
             command = self._step(message, period, actuation_delay)
         except STEP_ERRORS:
@@ -250,10 +273,12 @@ class RemoteController:
             self.nonfinite_commands += 1
             self.controller = None
             return
+        computed = time.perf_counter()
         self._commands.put(command_payload(command, self.endpoint.stream, self._seq, message.header.time, message.header.seq))
         self._seq += 1
         self.answered += 1
-        self.compute_seconds.append(time.perf_counter() - started)
+        for name, value in zip(TIMING, (message.header.seq, arrived, woke, computed, time.perf_counter()), strict=True):
+            self.timing[name].append(value)
 
     def run(self, *, max_wall_time: float = math.inf, plant_timeout: float = 10.0, silence_timeout: float = 2.0) -> dict:
         """Serve until the plant goes away (or the limits); a summary of the run.
@@ -269,31 +294,42 @@ class RemoteController:
             raise PeerNotFound("plant", self.endpoint.keys.status, plant_timeout, reply=True)
         period, actuation_delay = timing_contract(status)
         self._status = self._status or status
-        start = time.perf_counter()
-        consumed = 0
+        with self.collections:
+            self._serve(period, actuation_delay, max_wall_time, silence_timeout)
+        return self.summary()
+
+    def _serve(self, period: float, actuation_delay: float, max_wall_time: float, silence_timeout: float) -> None:
+        start = listening_since = time.perf_counter()
         self.ended = "the wall-time limit"
         while time.perf_counter() - start < max_wall_time:
-            arrivals, _ = self.states.wait(consumed, time.perf_counter() + min(silence_timeout, 0.1))
-            if arrivals == consumed:
+            messages = self.states.receive()  # blocks; the channel's watchdog wakes it every WAKE_AFTER s of silence
+            if not messages:
+                if self.states.closed:
+                    self.ended = "the link was closed"
+                    break
                 if not self.plant.alive:
                     self.ended = "the plant is gone (its liveliness token was dropped)"
                     break
-                if time.perf_counter() - max(start, self.states.arrival_time) > silence_timeout:
+                if time.perf_counter() - max(listening_since, self.states.arrival_time) > silence_timeout:  # silent while listened to
                     self.ended = f"the plant is lost (no state for {silence_timeout:g} s)"
                     break
                 continue
-            consumed = arrivals
             self._check_owner()
             if self.refused and not self.wait:
                 self.ended = "refused by the plant (it obeys another controller)"
                 break
-            messages = self.states.take()
             if not self.refused:
                 self._answer(messages, period, actuation_delay)
-        return self.summary()
+                listening_since = time.perf_counter()  # a long step (the first one compiles) is not the plant's silence
+
+    def save_timing(self, path: str) -> None:
+        """Write :attr:`timing` as .npz, one array per entry of :data:`TIMING`, and the garbage
+        collections (``gc_generation``, ``gc_started``, ``gc_seconds``)."""
+        pauses = self.collections
+        np.savez(path, **{name: np.array(values) for name, values in self.timing.items()}, gc_generation=np.array(pauses.generation), gc_started=np.array(pauses.started), gc_seconds=np.array(pauses.seconds))
 
     def summary(self) -> dict:
-        compute = np.array(self.compute_seconds) * 1e6
+        compute = (np.array(self.timing["sent"]) - np.array(self.timing["woke"])) * 1e6
         return {
             "ended": self.ended,
             "answered": self.answered,
@@ -306,5 +342,8 @@ class RemoteController:
             "scheduling": current_scheduling().as_json(),
             "compute_us_p50": float(np.median(compute)) if len(compute) else None,
             "compute_us_p99": float(np.percentile(compute, 99)) if len(compute) else None,
+            "collections": len(self.collections.seconds),
+            "collection_ms_max": 1e3 * self.collections.longest(),
+            "frozen_objects": self.frozen_objects,
         }
 
