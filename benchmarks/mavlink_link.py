@@ -10,8 +10,10 @@ Setpoints are paced at ``--rate`` Hz of wall time.
 Scheduling, A/B/C in one run: "ordinary" (both processes under SCHED_OTHER, the controller pacing as
 ``--pacing`` says; what the link ran under before ``interact vehicle --sched-fifo``), "fifo" (both
 under SCHED_FIFO ``--sched-fifo``, one core each, the controller sleeping between setpoints: a
-busy wait under SCHED_FIFO would hold its core against every other process) and "fifo_one_core"
-(:data:`ARMS`). They alternate in ``--blocks`` blocks of ``--duration / --blocks`` s each, so a
+busy wait under SCHED_FIFO would hold its core against every other process; it busy-polls only for
+the reply, under a millisecond, so that no wake-up from an idle core, hundreds of µs on a virtual
+machine, enters the round trip twice) and "fifo_one_core" (:data:`ARMS`; both waits in select(), the
+controller's core being the vehicle's). They alternate in ``--blocks`` blocks of ``--duration / --blocks`` s each, so a
 change of the host's load between them falls on all; quiet first, then with ``--stress N`` CPU-bound background processes
 (:func:`sims.tooling.processes.cpu_stress`). The load average is printed with each condition.
 
@@ -39,6 +41,7 @@ import numpy as np
 
 from links.mavlink.endpoint import mavlink
 from links.mavlink.offboard import OffboardClient
+from links.realtime import request_wakeup_latency
 from platforms.hexarotor import HexarotorModel
 from sims.rigs.offboard import vehicle_process
 from sims.tooling.ports import free_port
@@ -53,8 +56,9 @@ a core that went idle (hundreds of µs on a virtual machine), and the higher pri
 controller read its instant before the vehicle sends its slower streams."""
 
 
-def _paced(client: OffboardClient, wrench: np.ndarray, rate: float, duration: float, spin: bool) -> tuple[list[float], int, int]:
-    """Send at ``rate`` Hz for ``duration`` s; returns round trips [s], setpoints sent, instants received."""
+def _paced(client: OffboardClient, wrench: np.ndarray, rate: float, duration: float, spin: bool, reply_spin: bool = False) -> tuple[list[float], int, int]:
+    """Send at ``rate`` Hz for ``duration`` s (``spin``: busy-wait for the reply and between setpoints; ``reply_spin``:
+    for the reply only); returns round trips [s], setpoints sent, instants received."""
     round_trips, sent, received = [], 0, 0
     period = 1.0 / rate
     start = time.perf_counter()
@@ -63,7 +67,7 @@ def _paced(client: OffboardClient, wrench: np.ndarray, rate: float, duration: fl
         client.send_body_wrench(wrench)
         sent += 1
         try:
-            state = client.next_state(after=after, timeout=0.5, spin=spin)
+            state = client.next_state(after=after, timeout=0.5, spin=spin or reply_spin)
         except TimeoutError:
             continue
         round_trips.append(time.perf_counter() - now)
@@ -176,7 +180,14 @@ def main() -> None:
     parser.add_argument("--pin", action=argparse.BooleanOptionalAction, default=True, help="pin controller and vehicle to separate cores")
     parser.add_argument("--pacing", choices=("spin", "sleep"), default="spin", help="how the controller waits in the ordinary arm, between setpoints and for the reply (sleep lets the cores idle: slower wake-ups on a VM)")
     parser.add_argument("--stages", type=int, default=0, choices=range(100001), metavar="N", help="first time each stage of N round trips with both ends in this process (0-100000; 0: not)")
+    parser.add_argument(
+        "--wakeup-latency", type=int, default=None, metavar="US",
+        help="hold Linux's PM QoS bound on the CPUs' wake-up from idle for the whole run (links.realtime.request_wakeup_latency; 0: idle CPUs poll); default: the host's idle states",
+    )  # fmt: skip
     args = parser.parse_args()
+    if args.wakeup_latency is not None:
+        refusal = request_wakeup_latency(args.wakeup_latency)
+        print(f"wake-up latency: {refusal or f'at most {args.wakeup_latency} µs, held for the run'}", flush=True)
     for name, value in (("--rate", args.rate), ("--duration", args.duration), ("--loss-rate", args.loss_rate), ("--loss-duration", args.loss_duration)):
         if not (math.isfinite(value) and value > 0):
             parser.error(f"{name} must be a finite number > 0, got {value}")
@@ -211,7 +222,7 @@ def main() -> None:
                                 os.sched_setaffinity(pid, cpus)
                                 _set_policy(pid, priority)
                             spin = arm == "ordinary" and args.pacing == "spin"
-                            trips[arm] += _paced(client, wrench, args.rate, args.duration / args.blocks, spin)[0]
+                            trips[arm] += _paced(client, wrench, args.rate, args.duration / args.blocks, spin, reply_spin=arm == "fifo")[0]
                     load_after = os.getloadavg()[0]
                 condition = f"stress {stress}" if stress else "quiet"
                 results[condition] = {"load_1min": [round(load_before, 2), round(load_after, 2)]} | {arm: _summary(trips[arm]) for arm in ARMS}

@@ -51,6 +51,8 @@ import time
 
 import numpy as np
 
+from links.realtime import request_wakeup_latency
+
 PAYLOAD = 100
 STAMP = struct.Struct("<qI")
 
@@ -365,7 +367,14 @@ def main() -> None:
     parser.add_argument("--skip-one-way", action="store_true")
     parser.add_argument("--stress", type=int, default=0, choices=range(33), metavar="N", help="also run the loops with N (0-32) CPU-bound background processes")
     parser.add_argument("--ordinary", action="store_true", help="also run the loops under ordinary scheduling (--sched-fifo 0), not only SCHED_FIFO 50")
+    parser.add_argument(
+        "--wakeup-latency", type=int, default=None, metavar="US",
+        help="hold Linux's PM QoS bound on the CPUs' wake-up from idle for the whole run (links.realtime.request_wakeup_latency; 0: idle CPUs poll); default: the host's idle states",
+    )  # fmt: skip
     args = parser.parse_args()
+    if args.wakeup_latency is not None:
+        refusal = request_wakeup_latency(args.wakeup_latency)
+        print(f"wake-up latency: {refusal or f'at most {args.wakeup_latency} µs, held for the run'}", flush=True)
     if args.child:
         subscriber(args.child[0], int(args.child[1]), int(args.child[2]))
         return

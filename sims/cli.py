@@ -164,15 +164,26 @@ DEFAULT_FIFO_PRIORITY = 50
 """The SCHED_FIFO priority the loops of ``interact vehicle`` and the Zenoh commands take by default where the host permits it."""
 
 _CPUS_OPTION = click.option("--cpus", type=CpuList(), default=None, help="Pin the process to these CPUs (comma-separated, e.g. 1 or 0,1).")
+_WAKEUP_LATENCY_OPTION = click.option(
+    "--wakeup-latency",
+    type=click.IntRange(0, 2_000_000_000),
+    default=None,
+    help="While this runs, ask Linux (PM QoS, /dev/cpu_dma_latency) that no CPU take longer than this many µs to wake from idle; 0: idle CPUs poll, never halt"
+    " (faster wake-ups on an idle host, cores that look busy). Default: the host's idle states.",
+)
 
 
-def _schedule(sched_fifo: int, cpus: frozenset[int] | None) -> str:
-    """Apply ``--sched-fifo`` and ``--cpus`` to this process (:func:`links.realtime.apply_scheduling`),
-    one warning line for each request the host refuses; returns the scheduling in effect, in words."""
-    from links.realtime import apply_scheduling, current_scheduling
+def _schedule(sched_fifo: int, cpus: frozenset[int] | None, wakeup_latency: int | None = None) -> str:
+    """Apply ``--sched-fifo``, ``--cpus`` (:func:`links.realtime.apply_scheduling`) and ``--wakeup-latency``
+    (:func:`links.realtime.request_wakeup_latency`) to this process, one warning line for each request the host
+    refuses; returns the scheduling in effect, in words."""
+    from links.realtime import apply_scheduling, current_scheduling, request_wakeup_latency
 
     scheduling = apply_scheduling(sched_fifo or None, cpus) if sched_fifo or cpus is not None else current_scheduling()
-    for refusal in scheduling.refused:
+    refusals = list(scheduling.refused)
+    if wakeup_latency is not None and (refusal := request_wakeup_latency(wakeup_latency)) is not None:
+        refusals.append(refusal)
+    for refusal in refusals:
         click.echo(f"warning: {refusal}", err=True)
     policy = "ordinary scheduling" if scheduling.fifo_priority is None else f"SCHED_FIFO {scheduling.fifo_priority}"
     return f"{policy} on CPUs {','.join(map(str, sorted(scheduling.cpus)))}"
@@ -221,8 +232,12 @@ def _end_recording(recorder: Recorder | None) -> None:
 @_FT_SENSOR
 @_sched_fifo_option("the vehicle's loop", default=None, default_note=f"; default {DEFAULT_FIFO_PRIORITY}, 0 with --spin (a busy poll under SCHED_FIFO would hold its core against every other process)")
 @_CPUS_OPTION
+@_WAKEUP_LATENCY_OPTION
 @_RERUN
-def vehicle_command(address: str, lockstep: bool, scene: str, signing_key: str | None, max_wall_time: float | None, max_sim_time: float | None, spin: bool, max_peers: int | None, peer_timeout: float | None, ft_sensor: str, sched_fifo: int | None, cpus: frozenset[int] | None, rerun_targets) -> None:
+def vehicle_command(
+    address: str, lockstep: bool, scene: str, signing_key: str | None, max_wall_time: float | None, max_sim_time: float | None, spin: bool, max_peers: int | None,
+    peer_timeout: float | None, ft_sensor: str, sched_fifo: int | None, cpus: frozenset[int] | None, wakeup_latency: int | None, rerun_targets,
+) -> None:  # fmt: skip
     """Serve the MuJoCo hexarotor as a PX4-like vehicle over MAVLink (see sims.vehicle.stand_in)."""
     import math
 
@@ -237,7 +252,7 @@ def vehicle_command(address: str, lockstep: bool, scene: str, signing_key: str |
         raise click.UsageError(f"--signing-key must be 32 bytes (64 hex digits), got {len(key)} bytes")
     if spin and sched_fifo:
         raise click.UsageError("--spin busy-polls: under SCHED_FIFO it would hold its core against every other process; use --sched-fifo 0 with it")
-    scheduling = _schedule((0 if spin else DEFAULT_FIFO_PRIORITY) if sched_fifo is None else sched_fifo, cpus)
+    scheduling = _schedule((0 if spin else DEFAULT_FIFO_PRIORITY) if sched_fifo is None else sched_fifo, cpus, wakeup_latency)
     recorder = _rerun_recorder(rerun_targets, "interact-vehicle")
     vehicle = StandInVehicle(address, lockstep=lockstep, scene=scene, signing_key=key, peers=PeerPolicy(max_peers or DEFAULT_PEERS.max_peers, peer_timeout or DEFAULT_PEERS.timeout), ft_sensor=ft_sensor, recorder=recorder)
     click.echo(f"vehicle: MAV_TYPE_HEXAROTOR (PX4-like) on {address}, {'lockstep' if lockstep else 'real time'}, scene {scene}, {ft_sensor} F/T sensor, {scheduling}", err=True)
@@ -380,6 +395,7 @@ def _zenoh_options(default_endpoint_role: str, default_robot: str = "arm"):
                 click.option("--low-latency", is_flag=True, help="Zenoh's low-latency transport, QoS off (both sides must agree)."),
                 _sched_fifo_option("the loop and the Zenoh session's threads", default=DEFAULT_FIFO_PRIORITY),
                 _CPUS_OPTION,
+                _WAKEUP_LATENCY_OPTION,
                 click.option("--namespace", default="interaction", show_default=True, help="First chunk of every key expression."),
                 click.option("--robot", default=default_robot, show_default=True, help="Robot name in the key expressions."),
             ]
@@ -390,7 +406,7 @@ def _zenoh_options(default_endpoint_role: str, default_robot: str = "arm"):
     return decorate
 
 
-def _link(default_endpoint_role: str, config_file, mode, listen, connect, user, password, low_latency, sched_fifo, cpus, namespace, robot):
+def _link(default_endpoint_role: str, config_file, mode, listen, connect, user, password, low_latency, sched_fifo, cpus, wakeup_latency, namespace, robot):
     from interaction.errors import ConfigurationError
     from links.zenoh.endpoint import LinkEndpoint
     from links.zenoh.keys import RobotKeys
@@ -402,7 +418,7 @@ def _link(default_endpoint_role: str, config_file, mode, listen, connect, user, 
         # learn of it by gossip (a monitor querying its params) can reach it: peers do not route.
         listen, connect = (default, ()) if default_endpoint_role == "listen" else (("tcp/127.0.0.1:0",), default)
     options = SessionOptions(mode=mode, listen=tuple(listen), connect=tuple(connect), config_file=config_file, user=user, password=password, low_latency=low_latency)
-    _schedule(sched_fifo, cpus)  # before the session: its threads inherit the policy
+    _schedule(sched_fifo, cpus, wakeup_latency)  # before the session: its threads inherit the policy
     try:
         return LinkEndpoint(options, RobotKeys(namespace, robot))
     except ConfigurationError as error:

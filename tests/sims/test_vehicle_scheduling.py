@@ -131,3 +131,69 @@ def _running(pid: int) -> bool:
             return stat.read().split()[2] != "Z"
     except FileNotFoundError:
         return False
+
+
+def test_the_wakeup_latency_request_is_the_kernel_s_32_bit_integer_held_open(tmp_path) -> None:
+    """PM QoS takes the bound as a binary 32-bit integer and keeps it while the file is open: the request writes exactly
+    those 4 bytes and keeps the descriptor (a text "7" or a closed file would be no request, or a spent one)."""
+    import struct
+
+    from links import realtime
+
+    target = tmp_path / "cpu_dma_latency"
+    target.write_bytes(b"")
+    held = len(realtime._held_requests)
+    assert realtime.request_wakeup_latency(7, str(target)) is None
+    assert target.read_bytes() == struct.pack("=i", 7)
+    assert len(realtime._held_requests) == held + 1
+    descriptor = realtime._held_requests.pop()
+    assert os.fstat(descriptor).st_ino == target.stat().st_ino  # still open, on that file
+    os.close(descriptor)
+
+
+def test_a_refused_wakeup_latency_request_is_a_reason_not_an_error(tmp_path) -> None:
+    from links.realtime import request_wakeup_latency
+
+    reason = request_wakeup_latency(0, str(tmp_path / "absent"))
+    assert reason is not None and "refused" in reason and "\n" not in reason
+    for bad in (-1, 2_000_000_001, 1.5, True, "0"):
+        with pytest.raises(ValueError):
+            request_wakeup_latency(bad, str(tmp_path / "absent"))
+
+
+_CPUIDLE_POLL = "/sys/devices/system/cpu/cpu0/cpuidle/state0"
+
+
+def _cpuidle_poll(field: str) -> str:
+    with open(f"{_CPUIDLE_POLL}/{field}") as file:
+        return file.read().strip()
+
+
+def _poll_state_usage() -> int:
+    return int(_cpuidle_poll("usage"))
+
+
+@pytest.mark.skipif(
+    not (os.access("/dev/cpu_dma_latency", os.W_OK) and os.path.exists(f"{_CPUIDLE_POLL}/name") and _cpuidle_poll("name") == "POLL"),
+    reason="needs a writable /dev/cpu_dma_latency and cpuidle's POLL state (Linux, root)",
+)
+def test_a_held_zero_wakeup_latency_makes_idle_cpus_poll_until_its_process_ends() -> None:
+    """The real file: while a child holds 0 µs, the idle CPU 0 enters the POLL state (whose usage counter rises far
+    above what it does without the request); once the child has exited, the request is gone."""
+    child = subprocess.Popen(
+        [sys.executable, "-c", "import time; from links.realtime import request_wakeup_latency; print(request_wakeup_latency(0), flush=True); time.sleep(60)"],
+        stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert child.stdout.readline().strip() == "None"
+        before = _poll_state_usage()
+        time.sleep(0.3)
+        during = _poll_state_usage() - before
+    finally:
+        child.kill()
+        child.wait(timeout=10)
+    time.sleep(0.1)
+    before = _poll_state_usage()
+    time.sleep(0.3)
+    after = _poll_state_usage() - before
+    assert during > 50 and during > 10 * max(after, 1), (during, after)
