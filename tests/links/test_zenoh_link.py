@@ -226,7 +226,7 @@ def test_the_remote_controller_loop_survives_wire_valid_extreme_states(pair, sta
     commands, states, controllers = stand_in_plant.commands, stand_in_plant.states, stand_in_plant.controllers
     remote = RemoteController(controller, _factory(law), params={"law": law})
     summary: dict = {}
-    thread = threading.Thread(target=lambda: summary.update(remote.run(max_wall_time=60.0, plant_timeout=5.0, silence_timeout=1.0)))
+    thread = threading.Thread(target=lambda: summary.update(remote.run(max_wall_time=120.0, plant_timeout=5.0, silence_timeout=1.0)))
     thread.start()
     try:
         assert controllers.wait_alive(5.0)
@@ -237,9 +237,9 @@ def test_the_remote_controller_loop_survives_wire_valid_extreme_states(pair, sta
         sequence = [normal] * 3 + [state for extreme in extremes for state in (extreme, normal)]
         for seq, fields in enumerate(sequence):
             states.put(wire.encode_joint_state(plant.stream, seq, 0.002 * seq, wire.PlantMode.TORQUE, *fields))
-            _wait_for(lambda seq=seq: remote.answered + remote.step_errors + remote.nonfinite_commands > seq, 20.0 if seq == 0 else 2.0)  # the first step may compile the kernels
+            _wait_for(lambda seq=seq: remote.answered + remote.step_errors + remote.nonfinite_commands > seq, 60.0 if seq == 0 else 2.0)  # the first step may compile the arm's kernels (20–30 s cold)
     finally:
-        thread.join(timeout=30.0)
+        thread.join(timeout=90.0)
     assert not thread.is_alive() and summary["answered"] >= 3 + len(extremes)
     assert commands.counts()["malformed"] == 0
     assert summary["answered"] + summary["step_errors"] + summary["nonfinite_commands"] == len(sequence)
