@@ -33,6 +33,7 @@ is built afresh from the next state.
 
 from __future__ import annotations
 
+import collections
 import json
 import math
 import time
@@ -143,6 +144,9 @@ TIMING = ("seq", "arrived", "woke", "computed", "sent")
 """What the controller notes per answered state: the state's seq, when the control thread took it
 from Zenoh's channel (``arrived``), when it began to answer it (``woke``), when the command was
 computed, when it was put."""
+TIMING_KEPT = 100_000
+"""How many answered states :attr:`RemoteController.timing` keeps, the latest (100 s at 1 kHz): a controller
+that runs for hours must not grow without bound."""
 
 STEP_ERRORS = (InteractionError, ArithmeticError, np.linalg.LinAlgError)
 """What a controller step may raise on a wire-valid but absurd state; the loop counts it and goes on."""
@@ -205,8 +209,8 @@ class RemoteController:
         self.controller: PlatformController | None = None
         self.answered = 0
         self.superseded = 0
-        self.timing: dict[str, list[float]] = {name: [] for name in TIMING}
-        """Per answered state, :data:`TIMING`'s entries (``time.perf_counter()``, CLOCK_MONOTONIC on Linux:
+        self.timing: dict[str, collections.deque[float]] = {name: collections.deque(maxlen=TIMING_KEPT) for name in TIMING}
+        """Per answered state (the latest :data:`TIMING_KEPT`), :data:`TIMING`'s entries (``time.perf_counter()``, CLOCK_MONOTONIC on Linux:
         one clock with the plant's trace on one host)."""
         self.collections = CollectorPauses()
         """The garbage collections during :meth:`run`."""

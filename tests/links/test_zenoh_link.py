@@ -408,3 +408,29 @@ def test_the_controller_freezes_the_collector_once_its_first_law_is_warmed_up(pa
     assert not thread.is_alive() and summary["answered"] == 2
     assert _FreezeWitness.built == [0, 0] and _FreezeWitness.stepped[:3] == [0, 0, 0]  # the compile's scratch law, then the real one
     assert min(_FreezeWitness.stepped[3:]) > 1000 and summary["frozen_objects"] > 1000  # (frozen objects that die leave the count)
+
+
+def test_the_controller_keeps_only_the_latest_timing_entries(pair, stand_in_plant, monkeypatch) -> None:
+    """A controller that runs for hours notes five times per answered state; it keeps the latest TIMING_KEPT of them
+    (here 2 of 3), so its memory does not grow with its run."""
+    from links.zenoh import controller as controller_module
+    from platforms.arm.model import HOME
+
+    monkeypatch.setattr(controller_module, "TIMING_KEPT", 2)
+    plant, controller = pair
+    commands, states, controllers = stand_in_plant.commands, stand_in_plant.states, stand_in_plant.controllers
+    remote = RemoteController(controller, _FreezeWitness, params={"law": "witness"})
+    summary: dict = {}
+    thread = threading.Thread(target=lambda: summary.update(remote.run(max_wall_time=5.0, plant_timeout=5.0, silence_timeout=0.3)))
+    thread.start()
+    try:
+        assert controllers.wait_alive(5.0)
+        time.sleep(0.2)  # declarations propagate
+        z = np.zeros(6)
+        for seq in range(3):
+            states.put(wire.encode_joint_state(plant.stream, seq, 0.002 * seq, wire.PlantMode.TORQUE, HOME, z, z, z))
+            assert _wait_for(lambda seq=seq: commands.counts()["received"] > seq, 3.0), (remote.states.counts(), remote.answered, remote.ended)
+    finally:
+        thread.join(timeout=5.0)
+    assert not thread.is_alive() and summary["answered"] == 3
+    assert list(remote.timing["seq"]) == [1, 2] and all(len(values) == 2 for values in remote.timing.values())
