@@ -24,7 +24,9 @@ interface) for 10⁴ ticks; a late command is one not in by the tick it is due (
 state, :mod:`sims.servers.plant_server`).
 Each run's plant and controller traces say where every late command lost its time (the state's
 trip, the hand-off to the control thread, the step, the command's trip; or the state went
-unanswered, superseded by a newer one) and how long the garbage collector stopped either process.
+unanswered, superseded by a newer one) and how long the garbage collector stopped either process;
+:mod:`links.host_stalls` probes every CPU meanwhile, and a late command inside a stall of the host's
+(a CPU that a top-priority thread doing nothing could not get for half a period) counts as the host's.
 Then ``interact run arm-zenoh-admittance`` (500 Hz) and the same guidance over Zenoh at 1 kHz: the
 tracking rmse over the in-process run's at the same rate, under the plant's timing contract. The
 last table holds the issue's "Done when" figures, each against its target. With ``--stress N`` all run twice, quiet and with
@@ -51,6 +53,7 @@ import time
 
 import numpy as np
 
+from links.host_stalls import HostStalls, probing_host
 from links.realtime import request_wakeup_latency
 
 PAYLOAD = 100
@@ -248,13 +251,19 @@ thread → the control thread, the step (taken → command put), the command's t
 plant's inbox). Their sum must fit in the time from the state's tick to the next (one period)."""
 
 
-def late_anatomy(plant: dict, controller: dict) -> dict:
+HOST_STALL_SHARE = 0.5
+"""A late command is the host's when a CPU was stalled (:mod:`links.host_stalls`) for at least this share of
+the period between its state's tick and the tick it was due: longer than the slack a median round trip leaves."""
+
+
+def late_anatomy(plant: dict, controller: dict, stalls: HostStalls | None = None, period: float = math.nan) -> dict:
     """Where each late command's time went: per late tick, the segment of :data:`SEGMENTS` that
     overran its median the most, counted; each segment's p50 and p99 over all answered states
     [µs]; the controller's longest silence (between two commands put) [ms]; how many late commands
     coincided with a garbage collection in either process (one that overlapped the state's round
     trip); and each process's longest collection once serving [ms] (the controller's after its first
-    answer: before it, its warm-up's)."""
+    answer: before it, its warm-up's). With the probes' ``stalls``: how many late commands had a CPU
+    stalled for :data:`HOST_STALL_SHARE` of the ``period`` in their window (``late_in_host_stall``)."""
     ticks = len(plant["state_sent"])
     sent_at = np.asarray(plant["state_sent"])
     arrived_at = np.full(ticks, np.nan)
@@ -289,8 +298,11 @@ def late_anatomy(plant: dict, controller: dict) -> dict:
     collections = [(start, start + seconds) for source in (plant, controller) for start, seconds in zip(source["gc_started"], source["gc_seconds"], strict=True) if start > serving]
     during_gc = sum(any(start < (arrived_at[seq[row]] if np.isfinite(arrived_at[seq[row]]) else np.inf) and end > sent_at[seq[row]] for start, end in collections) for row in rows)
     gaps = np.diff(controller["sent"]) * 1e3
+    windows = [(sent_at[tick - 1], sent_at[tick]) for tick in late_ticks if 0 < tick < ticks]
+    in_stall = None if stalls is None else sum(stalls.longest_in(*window) >= HOST_STALL_SHARE * period for window in windows)
     return {
         "late_by_segment": blame,
+        "late_in_host_stall": in_stall,
         "late_during_gc": during_gc,
         "segments_us": {name: {"p50": 1e6 * medians[name], "p99": 1e6 * float(np.nanpercentile(values, 99))} for name, values in parts.items()},
         "controller_silence_ms_max": float(gaps.max()) if len(gaps) else None,
@@ -298,7 +310,7 @@ def late_anatomy(plant: dict, controller: dict) -> dict:
     }
 
 
-def closed_loop(rate: float, seconds: float, anatomy: bool = True) -> dict[str, float]:
+def closed_loop(rate: float, seconds: float, anatomy: bool = True, delay_ticks: int = 1) -> dict[str, float]:
     import tempfile
 
     from sims.tooling.ports import free_port
@@ -307,13 +319,15 @@ def closed_loop(rate: float, seconds: float, anatomy: bool = True) -> dict[str, 
     endpoint = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
     with tempfile.TemporaryDirectory() as folder:
         traces = (f"{folder}/plant.npz", f"{folder}/controller.npz")
-        server = interact_command("arm-server", "--listen", endpoint, "--rate", str(rate), "--duration", str(seconds), "--wait-for-controller", "30", "--max-wall-time", str(4 * seconds + 30), "--trace", traces[0])
-        with child_process(server) as plant, child_process(interact_command("controller", "--connect", endpoint, "--law", "impedance", "--trace", traces[1])) as controller:
+        server = interact_command("arm-server", "--listen", endpoint, "--rate", str(rate), "--delay-ticks", str(delay_ticks), "--duration", str(seconds), "--wait-for-controller", "30", "--max-wall-time", str(4 * seconds + 30), "--trace", traces[0])
+        controller_command = interact_command("controller", "--connect", endpoint, "--law", "impedance", "--trace", traces[1])
+        with probing_host(limit=4 * seconds + 120) as probed, child_process(server) as plant, child_process(controller_command) as controller:
             plant.wait(timeout=4 * seconds + 60)
             status = last_json_line(read(plant.out))
             controller.wait(timeout=30)
             summary = last_json_line(read(controller.out))
-        parts = late_anatomy(dict(np.load(traces[0])), dict(np.load(traces[1]))) if anatomy else {}
+        stalls = probed[0]
+        parts = late_anatomy(dict(np.load(traces[0])), dict(np.load(traces[1])), stalls, 1.0 / rate) if anatomy else {}
     ticks = status["tick"]
     return {
         "rate_hz": rate,
@@ -326,6 +340,8 @@ def closed_loop(rate: float, seconds: float, anatomy: bool = True) -> dict[str, 
         "slips_per_1e4": 1e4 * status["slips"] / ticks,
         "sched_fifo": status["scheduling"]["sched_fifo"],
         "controller_compute_us_p50": summary["compute_us_p50"],
+        "host_stalls_over_1ms_per_s": {cpu: round(figures["over_1ms_per_s"], 2) for cpu, figures in stalls.summary()["cpus"].items()},
+        "host_probes_fifo": stalls.fifo,
         **parts,
     }
 
@@ -340,17 +356,17 @@ def admittance_ratios() -> dict[str, float]:
     return {name: metrics[name]["value"] for name in names}
 
 
-def networked_admittance_1khz(duration: float = 8.0) -> dict[str, float]:
-    """arm-admittance over Zenoh at 1 kHz (the scenario runs 500 Hz) against the in-process run at 1 kHz under
-    the same one-period contract: the rmse ratio, late and held ticks, commands lost."""
+def networked_admittance_ratio(rate: float, delay_ticks: int = 1, duration: float = 8.0) -> dict[str, float]:
+    """arm-admittance over Zenoh at ``rate`` under a contract of ``delay_ticks`` periods, against the in-process
+    run at the same rate under the same contract: the rmse ratio, late and held ticks, commands lost."""
     from sims.rigs.hand_guiding import guide
     from sims.rigs.networked_guidance import networked_admittance, tracking_figures
 
-    run = networked_admittance(duration, rate=1000.0)
+    run = networked_admittance(duration, rate=rate, delay_ticks=delay_ticks)
     plant = run["plant"]
-    in_process = guide(duration, period=1e-3, delay_ticks=1).figures()
+    in_process = guide(duration, period=1.0 / rate, delay_ticks=delay_ticks).figures()
     return {
-        "rmse_ratio_vs_inprocess_1khz": tracking_figures(run["trace"]).tracking_rmse_m / in_process.tracking_rmse_m,
+        "rmse_ratio_vs_inprocess": tracking_figures(run["trace"]).tracking_rmse_m / in_process.tracking_rmse_m,
         "late_per_1e4": 1e4 * plant["late_commands"] / plant["tick"],
         "held_ticks": plant["held_ticks"],
         "commands_lost": plant["commands"]["lost"],
@@ -371,6 +387,7 @@ def main() -> None:
         "--wakeup-latency", type=int, default=None, metavar="US",
         help="hold Linux's PM QoS bound on the CPUs' wake-up from idle for the whole run (links.realtime.request_wakeup_latency; 0: idle CPUs poll); default: the host's idle states",
     )  # fmt: skip
+    parser.add_argument("--delay-ticks", type=int, default=1, choices=range(1, 11), metavar="D", help="also run the loops under a contract of D periods (2-10; the plant's --delay-ticks)")
     args = parser.parse_args()
     if args.wakeup_latency is not None:
         refusal = request_wakeup_latency(args.wakeup_latency)
@@ -403,16 +420,18 @@ def main() -> None:
             for scheduling, priority in schedulings.items():
                 os.environ["INTERACT_SCHED_FIFO"] = priority  # the children's --sched-fifo
                 print(f"closed loop, {condition}, {scheduling}: arm-server + controller --law impedance, 10⁴ ticks (load {os.getloadavg()[0]:.1f})")
-                loops = {}
-                for rate in (500.0, 1000.0):
-                    loops[rate] = closed_loop(rate, 1e4 / rate)
-                    print("  " + json.dumps(loops[rate]))
-                ratios = admittance_ratios()
-                print(f"arm-zenoh-admittance, {condition}, {scheduling}: " + json.dumps(ratios))
-                ratios_1khz = networked_admittance_1khz()
-                print(f"arm-admittance over Zenoh at 1 kHz, {condition}, {scheduling}: " + json.dumps(ratios_1khz))
-                ratios = {**ratios, "rmse_ratio_vs_inprocess_1khz": ratios_1khz["rmse_ratio_vs_inprocess_1khz"], "commands_lost": ratios["commands_lost"] + ratios_1khz["commands_lost"]}
-                rows.append((condition, scheduling, stress, loops, ratios))
+                for delay in sorted({1, args.delay_ticks}):
+                    contract = f"{scheduling}, d = {delay}"
+                    loops = {}
+                    for rate in (500.0, 1000.0):
+                        loops[rate] = closed_loop(rate, 1e4 / rate, delay_ticks=delay)
+                        print(f"  {contract}: " + json.dumps(loops[rate]))
+                    ratios = admittance_ratios() if delay == 1 else networked_admittance_ratio(500.0, delay)
+                    print(f"arm-admittance over Zenoh at 500 Hz, {condition}, {contract}: " + json.dumps(ratios))
+                    ratios_1khz = networked_admittance_ratio(1000.0, delay)
+                    print(f"arm-admittance over Zenoh at 1 kHz, {condition}, {contract}: " + json.dumps(ratios_1khz))
+                    ratios = {**ratios, "rmse_ratio_vs_inprocess_1khz": ratios_1khz["rmse_ratio_vs_inprocess"], "commands_lost": ratios["commands_lost"] + ratios_1khz["commands_lost"]}
+                    rows.append((condition, contract, stress, loops, ratios))
     print(done_when_table(rows))
 
 
@@ -422,8 +441,8 @@ def done_when_table(rows: list) -> str:
     spurious: the controller never stopped); the admittance's rmse ratio ≤ 1.10 at both rates."""
     mark = lambda ok: "✓" if ok else "✗"
     lines = [
-        "| condition | late per 10⁴, 500 Hz | 1 kHz | held per 10⁴, 500 Hz / 1 kHz | lost | round trip p99 ms, 500 Hz / 1 kHz | admittance rmse ratio, 500 Hz | 1 kHz | late by segment (out, hand-off, compute, back, unanswered), 500 Hz + 1 kHz | longest GC ms, plant / controller |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| condition | late per 10⁴, 500 Hz | 1 kHz | held per 10⁴, 500 Hz / 1 kHz | lost | round trip p99 ms, 500 Hz / 1 kHz | admittance rmse ratio, 500 Hz | 1 kHz | late by segment (out, hand-off, compute, back, unanswered), 500 Hz + 1 kHz | late in a host stall, 500 Hz / 1 kHz | host stalls over 1 ms per s, each CPU | longest GC ms, plant / controller |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for condition, scheduling, stress, loops, ratios in rows:
         slow, fast = loops[500.0], loops[1000.0]
@@ -436,7 +455,8 @@ def done_when_table(rows: list) -> str:
             f"| {condition}, {scheduling} | {slow['late_per_1e4']:.0f} {mark(slow['late_per_1e4'] <= late_target[0])} | {fast['late_per_1e4']:.0f} {mark(fast['late_per_1e4'] <= late_target[1]) if not stress else ''} "
             f"| {held[0]:.0f} / {held[1]:.0f} {mark(max(held) == 0)} | {lost} {mark(lost == 0)} | {slow['round_trip_ms_p99']:.2f} / {fast['round_trip_ms_p99']:.2f} "
             f"| {ratios['rmse_ratio_vs_inprocess']:.3f} {mark(ratios['rmse_ratio_vs_inprocess'] <= 1.10)} | {ratios['rmse_ratio_vs_inprocess_1khz']:.3f} {mark(ratios['rmse_ratio_vs_inprocess_1khz'] <= 1.10)} "
-            f"| {', '.join(map(str, blame))} | {gc_ms[0]:.1f} / {gc_ms[1]:.1f} |"
+            f"| {', '.join(map(str, blame))} | {slow['late_in_host_stall']} / {fast['late_in_host_stall']} "
+            f"| {', '.join(f'{rate:.1f}' for rate in slow['host_stalls_over_1ms_per_s'].values())} | {gc_ms[0]:.1f} / {gc_ms[1]:.1f} |"
         )
     return "\n".join(lines)
 

@@ -588,6 +588,33 @@ def controller_command(law: str, plant_timeout: float, when_refused: str, max_wa
         endpoint.close()
 
 
+@main.command("host-stalls")
+@click.option("--seconds", type=FiniteFloat(0.1, 86400.0), default=20.0, show_default=True, help="How long to probe.")
+@click.option("--cpus", type=CpuList(), default=None, help="Probe these CPUs (default: all this process may use).")
+@click.option("--json", "as_json", is_flag=True, help="Print links.host_stalls.HostStalls.summary() as one JSON object.")
+def host_stalls_command(seconds: float, cpus, as_json: bool) -> None:
+    """How often the host takes a CPU away (a pinned top-priority probe per CPU, links.host_stalls): run it on
+    a controller's host before trusting a rate there. A loop at f Hz under a contract of d periods gets a late
+    command from every stall longer than d/f less its round trip."""
+    import math
+
+    from links.host_stalls import LENGTHS, measure_host_stalls
+
+    summary = measure_host_stalls(seconds, cpus).summary()
+    if as_json:
+        click.echo(json.dumps(summary))
+        return
+    if not summary["fifo"]:
+        click.echo("SCHED_FIFO refused: the probes ran under ordinary scheduling, so other processes' load shows as stalls too", err=True)
+    columns = [f"over_{1e3 * length:g}ms_per_s" for length in LENGTHS]
+    click.echo(f"stalls per second over {seconds:g} s, each CPU")
+    click.echo(f"{'cpu':>4}  " + "  ".join(f"{'> ' + format(1e3 * length, 'g') + ' ms':>9}" for length in LENGTHS) + f"  {'longest ms':>10}")
+    for cpu, figures in summary["cpus"].items():
+        click.echo(f"{cpu:>4}  " + "  ".join(f"{figures[column]:>9.2f}" for column in columns) + f"  {figures['longest_ms']:>10.2f}")
+    shared = summary["shared_share"]
+    click.echo(f"stalls over 1 ms that another CPU shared: {'none over 1 ms' if math.isnan(shared) else format(shared, '.0%')}")
+
+
 @main.command("bench")
 @click.option("--json", "as_json", is_flag=True, help='Print one object {"benchmarks": {NAME: {"median_us", "p99_us", "n"}}}.')
 @click.option("-n", "--calls", type=click.IntRange(min=100), default=20000, show_default=True, help="Timed calls per benchmark.")

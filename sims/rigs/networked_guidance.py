@@ -22,14 +22,15 @@ from sims.tooling.processes import child_process, interact_command, last_json_li
 ZENOH_RATE = 500.0  # [Hz]
 
 
-def networked_admittance(duration: float = 8.0, progress=None, *, rate: float = ZENOH_RATE, scheduling: tuple[str, ...] = ()) -> dict:
-    """Run plant and controller as two processes at ``rate`` [Hz] (both with the options ``scheduling``,
-    e.g. ``("--sched-fifo", "0")`` for ordinary scheduling); the plant's trace and both summaries."""
+def networked_admittance(duration: float = 8.0, progress=None, *, rate: float = ZENOH_RATE, delay_ticks: int = 1, scheduling: tuple[str, ...] = ()) -> dict:
+    """Run plant and controller as two processes at ``rate`` [Hz] under a contract of ``delay_ticks`` periods
+    (both with the options ``scheduling``, e.g. ``("--sched-fifo", "0")`` for ordinary scheduling); the plant's
+    trace and both summaries."""
     endpoint = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
     wall_limit = 4 * duration + 30.0
     with tempfile.TemporaryDirectory() as folder:
         trace_path = Path(folder) / "trace.npz"
-        server_arguments = ["arm-server", *scheduling, "--listen", endpoint, "--rate", str(rate), "--hand", "guide", "--duration", str(duration)]
+        server_arguments = ["arm-server", *scheduling, "--listen", endpoint, "--rate", str(rate), "--delay-ticks", str(delay_ticks), "--hand", "guide", "--duration", str(duration)]
         server_arguments += ["--wait-for-controller", "30", "--max-wall-time", str(wall_limit), "--trace", str(trace_path)]
         controller_arguments = ["controller", *scheduling, "--connect", endpoint, "--law", "admittance", "--max-wall-time", str(wall_limit + 30)]
         with child_process(interact_command(*server_arguments)) as server, child_process(interact_command(*controller_arguments)) as controller:
