@@ -154,6 +154,13 @@ MUTATIONS = (
     ),
     Mutation("learning books: the integrator's ½MΔė² with its sign flipped", "sims/scenarios/arm_redundancy.py", "step**2 - 0.5 * inertia * rate_step**2", "step**2 + 0.5 * inertia * rate_step**2", ("arm-impedance-learning",)),
     Mutation("tank: refilled with twice the damper's work", "interaction/variable_impedance.py", "self.tank.step(pin.log6(H).vector, variable_stiffness_desired, self.last_dissipated)", "self.tank.step(pin.log6(H).vector, variable_stiffness_desired, 2.0 * self.last_dissipated)", ("hex-variable-impedance", "arm-variable-stiffness")),
+    Mutation(
+        "arm admittance: the reference predicted over the delay not kept within the servo's speed limit",
+        "platforms/arm/controllers.py",
+        "scaled_within(velocity + tau * accel, self.inner.speed_limit)",
+        "velocity + tau * accel",
+        ("arm-zenoh-admittance",),
+    ),
     # --- the links ---
     Mutation(
         "zenoh plant: the command answering state k applied at tick k (no actuation delay)",

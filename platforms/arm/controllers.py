@@ -34,7 +34,7 @@ from interaction.types import Fault, JointState, LawStep, Limited, PointReferenc
 from interaction.validation import all_plausible
 from platforms.arm.actuation import TorqueMap
 from platforms.arm.impedance_tick import LAW_NONFINITE, impedance_torque_tick
-from platforms.arm.inverse_kinematics import ResolvedRate
+from platforms.arm.inverse_kinematics import ResolvedRate, scaled_within
 from platforms.arm.kernels import TICK_ROWS
 from platforms.arm.model import ArmModel, ArmState
 from platforms.arm.null_space import ArmNullSpace
@@ -191,7 +191,8 @@ class ArmAdmittanceController:
             plant's contract: d periods, :mod:`sims.servers.plant_server`). The reference is
             predicted over τ from its own motion at constant acceleration,
             q_r(t + τ) = q_r + q̇_r τ + ½ q̈_r τ², q̇_r(t + τ) = q̇_r + q̈_r τ, so the servo tracks the
-            admittance's present instead of its past.
+            admittance's present instead of its past; the predicted q̇_r is kept within the inner
+            loop's speed limit as q̇_r is (:class:`~platforms.arm.inverse_kinematics.ResolvedRate`).
 
     Raises:
         ConfigurationError: ``actuation_delay`` not finite, negative, or over 1 s.
@@ -217,5 +218,5 @@ class ArmAdmittanceController:
         position, velocity, accel = self.inner.step(compliant.reference)
         tau = self.actuation_delay
         if tau > 0.0:
-            position, velocity = position + tau * velocity + 0.5 * tau * tau * accel, velocity + tau * accel
+            position, velocity = position + tau * velocity + 0.5 * tau * tau * accel, scaled_within(velocity + tau * accel, self.inner.speed_limit)
         return ServoReference(position, velocity, accel, compliant.fault)

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-import scipy.linalg.lapack as lapack
+from scipy.linalg import lapack
 
 from interaction.errors import ConfigurationError
 from interaction.types import PoseReference
-from platforms.arm.model import ArmModel
+from platforms.arm.model import JOINT_ACCEL_LIMIT, JOINT_SPEED_LIMIT, ArmModel
 
 
 def damped_least_squares(jacobian: np.ndarray, rhs: np.ndarray, damping: float) -> np.ndarray:
@@ -46,6 +46,12 @@ def solve_pose(model: ArmModel, T_world_target: pin.SE3, q0: np.ndarray, *, tole
     raise ConfigurationError(f"IK did not reach the target within {max_iterations} iterations (residual {np.linalg.norm(error):.2e})")
 
 
+def scaled_within(vector: np.ndarray, bound: float) -> np.ndarray:
+    """``vector`` scaled down as a whole until no entry exceeds ``bound`` in magnitude (its direction kept)."""
+    largest = float(np.max(np.abs(vector)))
+    return vector * (bound / largest) if largest > bound else vector
+
+
 class ResolvedRate:
     """Turns a compliant reference Σ_t into a joint reference for a position servo.
 
@@ -53,6 +59,10 @@ class ResolvedRate:
     with q_r the joint reference and T(q_r) its tool pose,
     q̇_r = J⁺(q_r) (V_t' + K e),  e = log(T(q_r)⁻¹ T_t),  V_t' = Ad_{exp(e)} V_t,  q_r += q̇_r h,
     and q̈_r = J⁺(q_r)(V̇_t − J̇ q̇_r) as feed-forward (seed 002, θ̈_d = J†(ẍ_d − J̇ θ̇)).
+    Near a singularity J⁺ asks for joint rates no servo follows (hand guiding through the UR's
+    wrist alignment, base and last wrist counter-rotating: 4.4 rad/s and 1,200 rad/s² seen), so q̇_r
+    and q̈_r are each scaled down as a whole to the servo's limits (:func:`scaled_within`: the tool's
+    direction of motion kept, its speed given up for those ticks; K e takes up the lag after).
 
     Args:
         model: the arm model.
@@ -60,11 +70,18 @@ class ResolvedRate:
         period: h [s].
         gain: K, the drift-correction gain [1/s] (well below 1/h).
         damping: λ of the damped pseudo-inverse.
+        speed_limit: the largest |q̇_r| of any joint [rad/s].
+        accel_limit: the largest |q̈_r| of any joint [rad/s²].
     """
 
-    def __init__(self, model: ArmModel, q0: np.ndarray, *, period: float, gain: float = 50.0, damping: float = 1e-3) -> None:
+    def __init__(
+        self, model: ArmModel, q0: np.ndarray, *, period: float, gain: float = 50.0, damping: float = 1e-3, speed_limit: float = JOINT_SPEED_LIMIT, accel_limit: float = JOINT_ACCEL_LIMIT
+    ) -> None:
         if not (0 < gain * period < 1):
             raise ConfigurationError(f"gain × period must be in (0, 1), got {gain * period}")
+        if not (0.0 < speed_limit < np.inf and 0.0 < accel_limit < np.inf):
+            raise ConfigurationError(f"servo limits must be positive and finite, got {speed_limit!r} rad/s, {accel_limit!r} rad/s²")
+        self.speed_limit, self.accel_limit = float(speed_limit), float(accel_limit)
         self.model = model
         self._data = model.pinocchio.createData()
         self.period = float(period)
@@ -84,6 +101,7 @@ class ResolvedRate:
         twist = H.act(pin.Motion(reference.twist_desired)).vector + self.gain * pin.log6(H).vector
         accel = H.act(pin.Motion(reference.accel_desired)).vector - pin.getFrameAcceleration(pmodel, data, fid, pin.LOCAL).vector
         velocity, accel = damped_least_squares(jacobian, np.column_stack((twist, accel)), self.damping).T
+        velocity, accel = scaled_within(velocity, self.speed_limit), scaled_within(accel, self.accel_limit)
         self.position = pin.integrate(pmodel, self.position, velocity * self.period)
         self.velocity = velocity
         return self.position.copy(), velocity, accel

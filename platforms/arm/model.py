@@ -7,9 +7,9 @@ MuJoCo applies as a passive force, so the damping torque D q̇ is added to the b
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ElementTree
 from dataclasses import dataclass, field
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin
@@ -21,6 +21,12 @@ ARM_MJCF = Path(__file__).resolve().parents[2] / "sims" / "models" / "ur5e.xml"
 
 HOME = np.array((0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0))
 """A working posture: tool pointing down, about 0.5 m in front of the base [rad]."""
+
+JOINT_SPEED_LIMIT = np.pi
+"""|q̇| of every joint's servo reference [rad/s] (UR5e: 180 °/s on each joint)."""
+
+JOINT_ACCEL_LIMIT = 1000.0
+"""|q̈| of every joint's servo reference [rad/s²] (what the stand-in's servo accepts)."""
 
 
 def _actuator_limits(mjcf: Path, joint_names: list[str]) -> np.ndarray:
@@ -65,7 +71,7 @@ class ArmModel:
         object.__setattr__(self, "ft_frame_id", model.getFrameId("ft_site"))
 
     @classmethod
-    def load(cls, mjcf: str | Path = ARM_MJCF, tool_frame: str = "tool_tip") -> "ArmModel":
+    def load(cls, mjcf: str | Path = ARM_MJCF, tool_frame: str = "tool_tip") -> ArmModel:
         """Build the Pinocchio model from the MJCF file."""
         path = Path(mjcf)
         return cls(pin.buildModelFromMJCF(str(path)), tool_frame, path)
@@ -78,7 +84,7 @@ class ArmModel:
     def joint_names(self) -> list[str]:
         return [self.pinocchio.names[j] for j in range(1, self.pinocchio.njoints)]
 
-    def with_mass_scale(self, scale: float) -> "ArmModel":
+    def with_mass_scale(self, scale: float) -> ArmModel:
         """A copy whose link masses and inertias are scaled (a deliberately wrong controller model)."""
         model = self.pinocchio.copy()
         for j in range(model.njoints):

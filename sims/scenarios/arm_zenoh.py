@@ -46,6 +46,8 @@ class ZenohAdmittanceFigures:
     """The same guidance in one process at 1 kHz, under the same one-period contract."""
     commands_lost: int
     """Commands the plant never received."""
+    commands_refused: int
+    """Commands the plant refused at its border (a servo reference beyond its speed or acceleration limit)."""
     late_commands_per_1e4_ticks: float
     """Commands later than the contract (not in by the period after their state), per 10 000 plant ticks."""
     held_ticks: int
@@ -87,6 +89,7 @@ ZENOH_ADMITTANCE_TARGETS = (
     at_most("tracking_rmse_m", 0.002, "m", field="networked.tracking_rmse_m"),
     at_most("rmse_ratio_vs_inprocess", 1.10, "1"),
     equal("commands_lost", 0.0),
+    equal("commands_refused", 0.0),  # the law keeps within the servo's limits, through the wrist alignment too
     at_most("oscillation_growth", 0.0, "1/s", field="networked.oscillation_growth_per_s"),
     reported("rmse_inprocess_500hz_m", "m", field="in_process_500hz.tracking_rmse_m"),
     reported("rmse_ratio_vs_inprocess_1khz", "1"),
@@ -122,6 +125,7 @@ def run_arm_zenoh_admittance(options: RunOptions, report: ScenarioReport) -> Non
         in_process_500hz=in_process.figures(),
         in_process_1khz=guide(duration, period=ARM_PERIOD, delay_ticks=1).figures(),
         commands_lost=plant["commands"]["lost"],
+        commands_refused=plant["commands"]["refused"],
         late_commands_per_1e4_ticks=1e4 * plant["late_commands"] / plant["tick"],
         held_ticks=plant["held_ticks"],
         round_trip_p50_ms=plant["round_trip_ms_p50"],

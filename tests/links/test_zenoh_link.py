@@ -5,6 +5,7 @@ Sessions here are loopback peers on free ports with scouting off, closed at the 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import shutil
 import socket
@@ -206,6 +207,32 @@ class _RaisingOnAbsurd:
         return self.inner.params()
 
 
+@contextlib.contextmanager
+def _serving(remote: RemoteController, controllers, *, max_wall_time: float, silence_timeout: float, join_timeout: float, settle: float = 0.2):
+    """``remote.run`` in a thread, the block entered once the plant sees the controller's token; the dict it yields
+    holds the run's summary once the block is left (the thread joined and checked ended)."""
+    summary: dict = {}
+    thread = threading.Thread(target=lambda: summary.update(remote.run(max_wall_time=max_wall_time, plant_timeout=5.0, silence_timeout=silence_timeout)))
+    thread.start()
+    try:
+        assert controllers.wait_alive(5.0)
+        time.sleep(settle)  # declarations propagate
+        yield summary
+    finally:
+        thread.join(timeout=join_timeout)
+    assert not thread.is_alive()
+
+
+def _answered_resting_states(plant, stand_in_plant, remote: RemoteController, count: int) -> None:
+    """Send ``count`` states of the arm at rest at HOME, each once the previous one is answered."""
+    from platforms.arm.model import HOME
+
+    z = np.zeros(6)
+    for seq in range(count):
+        stand_in_plant.states.put(wire.encode_joint_state(plant.stream, seq, 0.002 * seq, wire.PlantMode.TORQUE, HOME, z, z, z))
+        assert _wait_for(lambda seq=seq: stand_in_plant.commands.counts()["received"] > seq, 3.0), (remote.states.counts(), remote.answered, remote.ended)
+
+
 def _factory(law: str):
     from sims.servers import remote_laws
 
@@ -225,12 +252,7 @@ def test_the_remote_controller_loop_survives_wire_valid_extreme_states(pair, sta
     plant, controller = pair
     commands, states, controllers = stand_in_plant.commands, stand_in_plant.states, stand_in_plant.controllers
     remote = RemoteController(controller, _factory(law), params={"law": law})
-    summary: dict = {}
-    thread = threading.Thread(target=lambda: summary.update(remote.run(max_wall_time=120.0, plant_timeout=5.0, silence_timeout=1.0)))
-    thread.start()
-    try:
-        assert controllers.wait_alive(5.0)
-        time.sleep(0.3)  # declarations propagate
+    with _serving(remote, controllers, max_wall_time=120.0, silence_timeout=1.0, join_timeout=90.0, settle=0.3) as summary:
         z, big = np.zeros(6), np.full(6, 1e150)
         normal = (HOME, z, z, z)
         extremes = [(big, z, z, z), (HOME, big, z, z), (HOME, z, big, z), (HOME, z, z, big), (big, big, big, big)]
@@ -238,9 +260,7 @@ def test_the_remote_controller_loop_survives_wire_valid_extreme_states(pair, sta
         for seq, fields in enumerate(sequence):
             states.put(wire.encode_joint_state(plant.stream, seq, 0.002 * seq, wire.PlantMode.TORQUE, *fields))
             _wait_for(lambda seq=seq: remote.answered + remote.step_errors + remote.nonfinite_commands > seq, 60.0 if seq == 0 else 2.0)  # the first step may compile the arm's kernels (20–30 s cold)
-    finally:
-        thread.join(timeout=90.0)
-    assert not thread.is_alive() and summary["answered"] >= 3 + len(extremes)
+    assert summary["answered"] >= 3 + len(extremes)
     assert commands.counts()["malformed"] == 0
     assert summary["answered"] + summary["step_errors"] + summary["nonfinite_commands"] == len(sequence)
     if law == "raising":
@@ -385,27 +405,14 @@ def test_the_controller_freezes_the_collector_once_its_first_law_is_warmed_up(pa
     build); from its first answered step on the start-up's objects are, and the summary says how many."""
     import gc
 
-    from platforms.arm.model import HOME
-
     gc.unfreeze()
     _FreezeWitness.built.clear()
     _FreezeWitness.stepped.clear()
     plant, controller = pair
-    commands, states, controllers = stand_in_plant.commands, stand_in_plant.states, stand_in_plant.controllers
     remote = RemoteController(controller, _FreezeWitness, params={"law": "witness"})
-    summary: dict = {}
-    thread = threading.Thread(target=lambda: summary.update(remote.run(max_wall_time=5.0, plant_timeout=5.0, silence_timeout=0.3)))
-    thread.start()
-    try:
-        assert controllers.wait_alive(5.0)
-        time.sleep(0.2)  # declarations propagate
-        z = np.zeros(6)
-        for seq in range(2):
-            states.put(wire.encode_joint_state(plant.stream, seq, 0.002 * seq, wire.PlantMode.TORQUE, HOME, z, z, z))
-            assert _wait_for(lambda seq=seq: commands.counts()["received"] > seq, 3.0), (remote.states.counts(), remote.answered, remote.ended)
-    finally:
-        thread.join(timeout=5.0)
-    assert not thread.is_alive() and summary["answered"] == 2
+    with _serving(remote, stand_in_plant.controllers, max_wall_time=5.0, silence_timeout=0.3, join_timeout=5.0) as summary:
+        _answered_resting_states(plant, stand_in_plant, remote, 2)
+    assert summary["answered"] == 2
     assert _FreezeWitness.built == [0, 0] and _FreezeWitness.stepped[:3] == [0, 0, 0]  # the compile's scratch law, then the real one
     assert min(_FreezeWitness.stepped[3:]) > 1000 and summary["frozen_objects"] > 1000  # (frozen objects that die leave the count)
 
@@ -414,23 +421,11 @@ def test_the_controller_keeps_only_the_latest_timing_entries(pair, stand_in_plan
     """A controller that runs for hours notes five times per answered state; it keeps the latest TIMING_KEPT of them
     (here 2 of 3), so its memory does not grow with its run."""
     from links.zenoh import controller as controller_module
-    from platforms.arm.model import HOME
 
     monkeypatch.setattr(controller_module, "TIMING_KEPT", 2)
     plant, controller = pair
-    commands, states, controllers = stand_in_plant.commands, stand_in_plant.states, stand_in_plant.controllers
     remote = RemoteController(controller, _FreezeWitness, params={"law": "witness"})
-    summary: dict = {}
-    thread = threading.Thread(target=lambda: summary.update(remote.run(max_wall_time=5.0, plant_timeout=5.0, silence_timeout=0.3)))
-    thread.start()
-    try:
-        assert controllers.wait_alive(5.0)
-        time.sleep(0.2)  # declarations propagate
-        z = np.zeros(6)
-        for seq in range(3):
-            states.put(wire.encode_joint_state(plant.stream, seq, 0.002 * seq, wire.PlantMode.TORQUE, HOME, z, z, z))
-            assert _wait_for(lambda seq=seq: commands.counts()["received"] > seq, 3.0), (remote.states.counts(), remote.answered, remote.ended)
-    finally:
-        thread.join(timeout=5.0)
-    assert not thread.is_alive() and summary["answered"] == 3
+    with _serving(remote, stand_in_plant.controllers, max_wall_time=5.0, silence_timeout=0.3, join_timeout=5.0) as summary:
+        _answered_resting_states(plant, stand_in_plant, remote, 3)
+    assert summary["answered"] == 3
     assert list(remote.timing["seq"]) == [1, 2] and all(len(values) == 2 for values in remote.timing.values())
