@@ -251,19 +251,23 @@ thread → the control thread, the step (taken → command put), the command's t
 plant's inbox). Their sum must fit in the time from the state's tick to the next (one period)."""
 
 
+TORQUE_DEADLINE = 0.020
+"""``arm-server``'s default torque deadline [s]: a hold begins after this long without a command."""
 HOST_STALL_SHARE = 0.5
 """A late command is the host's when a CPU was stalled (:mod:`links.host_stalls`) for at least this share of
 the period between its state's tick and the tick it was due: longer than the slack a median round trip leaves."""
 
 
-def late_anatomy(plant: dict, controller: dict, stalls: HostStalls | None = None, period: float = math.nan) -> dict:
+def late_anatomy(plant: dict, controller: dict, stalls: HostStalls | None = None, period: float = math.nan, deadline: float = TORQUE_DEADLINE) -> dict:
     """Where each late command's time went: per late tick, the segment of :data:`SEGMENTS` that
     overran its median the most, counted; each segment's p50 and p99 over all answered states
     [µs]; the controller's longest silence (between two commands put) [ms]; how many late commands
     coincided with a garbage collection in either process (one that overlapped the state's round
     trip); and each process's longest collection once serving [ms] (the controller's after its first
     answer: before it, its warm-up's). With the probes' ``stalls``: how many late commands had a CPU
-    stalled for :data:`HOST_STALL_SHARE` of the ``period`` in their window (``late_in_host_stall``)."""
+    stalled for :data:`HOST_STALL_SHARE` of the ``period`` in their window (``late_in_host_stall``), and how
+    many holds began after a CPU was stalled for that share of the ``deadline`` before them (``holds_in_host_stall``,
+    of ``holds``)."""
     ticks = len(plant["state_sent"])
     sent_at = np.asarray(plant["state_sent"])
     arrived_at = np.full(ticks, np.nan)
@@ -300,9 +304,14 @@ def late_anatomy(plant: dict, controller: dict, stalls: HostStalls | None = None
     gaps = np.diff(controller["sent"]) * 1e3
     windows = [(sent_at[tick - 1], sent_at[tick]) for tick in late_ticks if 0 < tick < ticks]
     in_stall = None if stalls is None else sum(stalls.longest_in(*window) >= HOST_STALL_SHARE * period for window in windows)
+    held = plant["mode"] == int(PlantMode.HOLD)
+    hold_starts = np.flatnonzero(held & ~np.r_[False, held[:-1]])
+    holds_in_stall = None if stalls is None else sum(stalls.longest_in(sent_at[tick] - deadline, sent_at[tick]) >= HOST_STALL_SHARE * deadline for tick in hold_starts)
     return {
         "late_by_segment": blame,
         "late_in_host_stall": in_stall,
+        "holds": len(hold_starts),
+        "holds_in_host_stall": holds_in_stall,
         "late_during_gc": during_gc,
         "segments_us": {name: {"p50": 1e6 * medians[name], "p99": 1e6 * float(np.nanpercentile(values, 99))} for name, values in parts.items()},
         "controller_silence_ms_max": float(gaps.max()) if len(gaps) else None,
@@ -435,6 +444,12 @@ def main() -> None:
     print(done_when_table(rows))
 
 
+def holds_note(*loops: dict) -> str:
+    """" (holds in a host stall: k of n)" when any loop held, else nothing."""
+    holds = sum(loop["holds"] for loop in loops)
+    return f" (in a host stall: {sum(loop['holds_in_host_stall'] for loop in loops)} of {holds})" if holds else ""
+
+
 def done_when_table(rows: list) -> str:
     """The issue's "Done when" figures, one row per condition, each against its target (✓ / ✗): quiet, late
     ≤ 1 per 10⁴ at 500 Hz and ≤ 10 at 1 kHz; loaded, ≤ 100 (1 %) at 500 Hz, 0 lost and 0 held (a hold is
@@ -453,7 +468,7 @@ def done_when_table(rows: list) -> str:
         gc_ms = (max(slow["gc_ms_max"]["plant"], fast["gc_ms_max"]["plant"]), max(slow["gc_ms_max"]["controller"], fast["gc_ms_max"]["controller"]))
         lines.append(
             f"| {condition}, {scheduling} | {slow['late_per_1e4']:.0f} {mark(slow['late_per_1e4'] <= late_target[0])} | {fast['late_per_1e4']:.0f} {mark(fast['late_per_1e4'] <= late_target[1]) if not stress else ''} "
-            f"| {held[0]:.0f} / {held[1]:.0f} {mark(max(held) == 0)} | {lost} {mark(lost == 0)} | {slow['round_trip_ms_p99']:.2f} / {fast['round_trip_ms_p99']:.2f} "
+            f"| {held[0]:.0f} / {held[1]:.0f} {mark(max(held) == 0)}{holds_note(slow, fast)} | {lost} {mark(lost == 0)} | {slow['round_trip_ms_p99']:.2f} / {fast['round_trip_ms_p99']:.2f} "
             f"| {ratios['rmse_ratio_vs_inprocess']:.3f} {mark(ratios['rmse_ratio_vs_inprocess'] <= 1.10)} | {ratios['rmse_ratio_vs_inprocess_1khz']:.3f} {mark(ratios['rmse_ratio_vs_inprocess_1khz'] <= 1.10)} "
             f"| {', '.join(map(str, blame))} | {slow['late_in_host_stall']} / {fast['late_in_host_stall']} "
             f"| {', '.join(f'{rate:.1f}' for rate in slow['host_stalls_over_1ms_per_s'].values())} | {gc_ms[0]:.1f} / {gc_ms[1]:.1f} |"

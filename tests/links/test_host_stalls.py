@@ -120,3 +120,27 @@ def test_the_benchmark_blames_the_host_only_for_a_late_command_inside_a_long_sta
     anatomy = _zenoh_benchmark().late_anatomy(plant, controller, stalls, period)
     assert anatomy["late_by_segment"]["unanswered"] == 1
     assert anatomy["late_in_host_stall"] == blamed
+    assert anatomy["holds"] == 0
+
+
+@pytest.mark.parametrize(("stall_ms", "blamed"), [(12.0, 1), (8.0, 0)])
+def test_the_benchmark_blames_the_host_only_for_a_hold_after_a_long_stall(stall_ms: float, blamed: int) -> None:
+    """40 ticks at 500 Hz, the plant in hold from tick 30 (20 ms deadline): a 12 ms stall in the 20 ms before
+    it is over half the deadline, the host's; an 8 ms one is not."""
+    period, ticks = 2e-3, 40
+    sent = 100.0 + period * np.arange(ticks)
+    mode = np.full(ticks, int(PlantMode.TORQUE))
+    mode[30:] = int(PlantMode.HOLD)
+    answered = np.arange(20)
+    plant = {
+        "state_sent": sent, "fresh": np.r_[np.ones(21, dtype=bool), np.zeros(ticks - 21, dtype=bool)], "mode": mode,
+        "command_answers": answered, "command_arrived": sent[answered] + 0.4e-3, "gc_seconds": np.zeros(0), "gc_started": np.zeros(0),
+    }  # fmt: skip
+    controller = {
+        "seq": answered, "arrived": sent[answered] + 0.1e-3, "woke": sent[answered] + 0.11e-3, "sent": sent[answered] + 0.3e-3,
+        "gc_seconds": np.zeros(0), "gc_started": np.zeros(0),
+    }  # fmt: skip
+    stalls = HostStalls({1: np.array([[sent[22], sent[22] + stall_ms * 1e-3]])}, seconds=1.0)
+    anatomy = _zenoh_benchmark().late_anatomy(plant, controller, stalls, period, deadline=0.020)
+    assert anatomy["holds"] == 1
+    assert anatomy["holds_in_host_stall"] == blamed
