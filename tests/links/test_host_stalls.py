@@ -45,15 +45,17 @@ def test_the_summary_counts_stalls_per_second_and_the_shared_ones() -> None:
 
 def test_a_probe_sees_its_cpu_taken_for_as_long_as_it_was_taken() -> None:
     """SIGSTOP takes the probe off its CPU as a hypervisor would: the stall it reports spans the stop."""
-    child = subprocess.Popen([sys.executable, "-m", "links.host_stalls", str(A_CPU), "3.0"], stdout=subprocess.PIPE, text=True, cwd=REPOSITORY)
+    child = subprocess.Popen([sys.executable, "-m", "links.host_stalls", str(A_CPU), "30.0"], stdout=subprocess.PIPE, text=True, cwd=REPOSITORY)
     try:
         assert child.stdout.readline().strip() == "probing"
-        time.sleep(0.5)
+        time.sleep(0.3)
         stopped = time.perf_counter()
         child.send_signal(signal.SIGSTOP)
         time.sleep(0.060)
         child.send_signal(signal.SIGCONT)
         resumed = time.perf_counter()
+        time.sleep(0.1)
+        child.send_signal(signal.SIGTERM)  # the probe ends and reports (its 30 s limit is the hang's bound)
         output, _ = child.communicate(timeout=20.0)
     finally:
         child.kill()
