@@ -101,6 +101,15 @@ def _zenoh_benchmark():
     return module
 
 
+def _traces(sent: np.ndarray, fresh: np.ndarray, mode: np.ndarray, answered: np.ndarray) -> tuple[dict, dict]:
+    """A plant's and a controller's benchmark traces: states put at ``sent``, the ``answered`` ones each taken
+    0.1 ms after, answered 0.3 ms after and in 0.4 ms after; no garbage collection."""
+    none = {"gc_seconds": np.zeros(0), "gc_started": np.zeros(0)}
+    plant = {"state_sent": sent, "fresh": fresh, "mode": mode, "command_answers": answered, "command_arrived": sent[answered] + 0.4e-3, **none}
+    controller = {"seq": answered, "arrived": sent[answered] + 0.1e-3, "woke": sent[answered] + 0.11e-3, "sent": sent[answered] + 0.3e-3, **none}
+    return plant, controller
+
+
 @pytest.mark.parametrize(("stall_ms", "blamed"), [(1.4, 1), (0.6, 0)])
 def test_the_benchmark_blames_the_host_only_for_a_late_command_inside_a_long_stall(stall_ms: float, blamed: int) -> None:
     """Ten ticks at 500 Hz; the command answering state 4 is late (tick 5 not fresh). A stall of 1.4 ms inside
@@ -109,15 +118,7 @@ def test_the_benchmark_blames_the_host_only_for_a_late_command_inside_a_long_sta
     sent = 100.0 + period * np.arange(ticks)
     fresh = np.ones(ticks, dtype=bool)
     fresh[5] = False
-    answered = np.array([seq for seq in range(ticks - 1) if seq != 4])
-    plant = {
-        "state_sent": sent, "fresh": fresh, "mode": np.full(ticks, int(PlantMode.TORQUE)),
-        "command_answers": answered, "command_arrived": sent[answered] + 0.4e-3, "gc_seconds": np.zeros(0), "gc_started": np.zeros(0),
-    }  # fmt: skip
-    controller = {
-        "seq": answered, "arrived": sent[answered] + 0.1e-3, "woke": sent[answered] + 0.11e-3, "sent": sent[answered] + 0.3e-3,
-        "gc_seconds": np.zeros(0), "gc_started": np.zeros(0),
-    }  # fmt: skip
+    plant, controller = _traces(sent, fresh, np.full(ticks, int(PlantMode.TORQUE)), np.array([seq for seq in range(ticks - 1) if seq != 4]))
     stalls = HostStalls({0: np.array([[sent[4] + 0.2e-3, sent[4] + 0.2e-3 + stall_ms * 1e-3]])}, seconds=1.0)
     anatomy = _zenoh_benchmark().late_anatomy(plant, controller, stalls, period)
     assert anatomy["late_by_segment"]["unanswered"] == 1
@@ -133,15 +134,7 @@ def test_the_benchmark_blames_the_host_only_for_a_hold_after_a_long_stall(stall_
     sent = 100.0 + period * np.arange(ticks)
     mode = np.full(ticks, int(PlantMode.TORQUE))
     mode[30:] = int(PlantMode.HOLD)
-    answered = np.arange(20)
-    plant = {
-        "state_sent": sent, "fresh": np.r_[np.ones(21, dtype=bool), np.zeros(ticks - 21, dtype=bool)], "mode": mode,
-        "command_answers": answered, "command_arrived": sent[answered] + 0.4e-3, "gc_seconds": np.zeros(0), "gc_started": np.zeros(0),
-    }  # fmt: skip
-    controller = {
-        "seq": answered, "arrived": sent[answered] + 0.1e-3, "woke": sent[answered] + 0.11e-3, "sent": sent[answered] + 0.3e-3,
-        "gc_seconds": np.zeros(0), "gc_started": np.zeros(0),
-    }  # fmt: skip
+    plant, controller = _traces(sent, np.arange(ticks) <= 20, mode, np.arange(20))
     stalls = HostStalls({1: np.array([[sent[22], sent[22] + stall_ms * 1e-3]])}, seconds=1.0)
     anatomy = _zenoh_benchmark().late_anatomy(plant, controller, stalls, period, deadline=0.020)
     assert anatomy["holds"] == 1
