@@ -945,7 +945,10 @@ def ownership_run(trace_path: Path, kills: int, *, probe: PlantProbe | None = No
             time.sleep(0.5)
             final = status()
             server.send_signal(signal.SIGINT)  # the server saves its trace and closes
-            server.wait(timeout=30.0)
+            try:
+                server.wait(timeout=30.0)
+            except subprocess.TimeoutExpired:
+                raise TimeoutError(f"the server did not end within 30 s of SIGINT: {read(server.log)[-2000:]}") from None
     finally:
         observer.close()
 
