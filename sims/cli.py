@@ -6,6 +6,7 @@ Exit codes: 0 passed, 1 a scenario failed, 2 usage error.
 from __future__ import annotations
 
 import json
+import signal
 import sys
 from pathlib import Path
 
@@ -16,6 +17,13 @@ from sims.tooling.arguments import CpuList, FiniteFloat, MavlinkAddress, OutputF
 from sims.tooling.plots import series_figure
 from sims.tooling.progress import SILENT, Progress
 from sims.tooling.recording import DEFAULT_VIEWER_URL, LiveViewer, Recorder, display_missing
+
+
+def _end_on_sigterm() -> None:
+    """Let SIGTERM (``kill``, systemd's stop) end a long-running command as Ctrl-C does, through its ``except
+    KeyboardInterrupt`` and ``finally`` (trace saved, link closed, its liveliness token gone at once), whatever
+    it inherited for SIGINT (a job started in the background by a script ignores SIGINT)."""
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -256,6 +264,7 @@ def vehicle_command(
     recorder = _rerun_recorder(rerun_targets, "interact-vehicle")
     vehicle = StandInVehicle(address, lockstep=lockstep, scene=scene, signing_key=key, peers=PeerPolicy(max_peers or DEFAULT_PEERS.max_peers, peer_timeout or DEFAULT_PEERS.timeout), ft_sensor=ft_sensor, recorder=recorder)
     click.echo(f"vehicle: MAV_TYPE_HEXAROTOR (PX4-like) on {address}, {'lockstep' if lockstep else 'real time'}, scene {scene}, {ft_sensor} F/T sensor, {scheduling}", err=True)
+    _end_on_sigterm()
     try:
         vehicle.run(max_sim_time=max_sim_time or math.inf, max_wall_time=max_wall_time or math.inf, spin=spin)
     except KeyboardInterrupt:
@@ -269,6 +278,7 @@ def _serve(bridge, listening: str, max_wall_time: float | None) -> None:
     import math
 
     click.echo(listening, err=True)
+    _end_on_sigterm()
     try:
         bridge.serve(max_wall_time=max_wall_time or math.inf)
     except KeyboardInterrupt:
@@ -494,6 +504,7 @@ def _serve_plant(plant, endpoint, rate, ros2_domain, duration, max_wall_time, wa
 
     server = PlantServer(plant, endpoint, rate_hz=rate, delay_ticks=delay_ticks, ros2_domain=ros2_domain, owner_grace=owner_grace, scene=scene)
     click.echo(f"{plant.platform}: {endpoint.keys.namespace}/{endpoint.keys.robot}/* at {rate:g} Hz, listening on {endpoint.options.listen or 'the config file'}", err=True)
+    _end_on_sigterm()
     try:
         status = server.run(duration=duration or math.inf, max_wall_time=max_wall_time or math.inf, wait_for_controller=wait_for_controller)
         click.echo(json.dumps(status))
@@ -572,6 +583,7 @@ def controller_command(law: str, plant_timeout: float, when_refused: str, max_wa
 
     node = RemoteController(endpoint, remote_laws.LAWS[law], params={"law": law}, wait=when_refused == "wait", on_refused=refused)
     click.echo(f"controller: {law} for {endpoint.keys.namespace}/{endpoint.keys.robot}", err=True)
+    _end_on_sigterm()
     try:
         summary = node.run(max_wall_time=max_wall_time or math.inf, plant_timeout=plant_timeout)
         if trace:

@@ -944,11 +944,11 @@ def ownership_run(trace_path: Path, kills: int, *, probe: PlantProbe | None = No
                 owner_process = newcomer
             time.sleep(0.5)
             final = status()
-            server.send_signal(signal.SIGINT)  # the server saves its trace and closes
+            server.send_signal(signal.SIGTERM)  # the server saves its trace and closes (SIGINT may be ignored: a background job's)
             try:
                 server.wait(timeout=30.0)
             except subprocess.TimeoutExpired:
-                raise TimeoutError(f"the server did not end within 30 s of SIGINT: {read(server.log)[-2000:]}") from None
+                raise TimeoutError(f"the server did not end within 30 s of SIGTERM: {read(server.log)[-2000:]}") from None
     finally:
         observer.close()
 

@@ -151,3 +151,18 @@ def test_controller_without_a_plant_says_so_and_exits() -> None:
         controller.wait(timeout=20.0)
         assert controller.returncode == 1
         assert "no plant on interaction/arm/alive/plant within 1.0 s" in read(controller.log)
+
+
+def test_sigterm_ends_a_server_cleanly_even_where_sigint_is_ignored(tmp_path) -> None:
+    """A server started as a script's background job inherits SIGINT ignored; SIGTERM (``kill``, systemd's stop)
+    still ends it through its clean path: exit 0, its trace written."""
+    import subprocess
+
+    trace = tmp_path / "trace.npz"
+    command = interact_command("arm-server", "--listen", f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}", "--max-wall-time", "120", "--trace", str(trace))
+    with child_process(["sh", "-c", 'trap "" INT; exec "$@"', "sh", *command]) as server:
+        assert _wait_for(lambda: "listening on" in read(server.log), 60.0), read(server.log)
+        time.sleep(0.5)
+        server.send_signal(signal.SIGTERM)
+        assert server.wait(timeout=20.0) == 0, read(server.log)[-2000:]
+    assert len(np.load(trace)["time"]) > 10
