@@ -55,6 +55,7 @@ import numpy as np
 
 from links.host_stalls import HostStalls, probing_host
 from links.realtime import request_wakeup_latency
+from sims.servers.arm_plant import ArmDeadlines
 
 PAYLOAD = 100
 STAMP = struct.Struct("<qI")
@@ -251,14 +252,12 @@ thread → the control thread, the step (taken → command put), the command's t
 plant's inbox). Their sum must fit in the time from the state's tick to the next (one period)."""
 
 
-TORQUE_DEADLINE = 0.020
-"""``arm-server``'s default torque deadline [s]: a hold begins after this long without a command."""
 HOST_STALL_SHARE = 0.5
 """A late command is the host's when a CPU was stalled (:mod:`links.host_stalls`) for at least this share of
 the period between its state's tick and the tick it was due: longer than the slack a median round trip leaves."""
 
 
-def late_anatomy(plant: dict, controller: dict, stalls: HostStalls | None = None, period: float = math.nan, deadline: float = TORQUE_DEADLINE) -> dict:
+def late_anatomy(plant: dict, controller: dict, stalls: HostStalls | None = None, period: float = math.nan, deadline: float = ArmDeadlines.torque) -> dict:
     """Where each late command's time went: per late tick, the segment of :data:`SEGMENTS` that
     overran its median the most, counted; each segment's p50 and p99 over all answered states
     [µs]; the controller's longest silence (between two commands put) [ms]; how many late commands

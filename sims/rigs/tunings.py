@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 
 from interaction import ForceGains, ImpedanceGains, WrenchLimits
-from platforms.arm.model import JOINT_ACCEL_LIMIT, JOINT_SPEED_LIMIT
 
 # --------------------------------------------------------------------------------------------
 # The arm (UR5e-like, MuJoCo physics at 2 kHz)
@@ -21,14 +20,6 @@ ARM_PERIOD = 1e-3
 
 ARM_SAFETY_LIMITS = WrenchLimits(force=150.0, torque=20.0)
 """[N, N·m] on every arm law's output wrench."""
-
-ARM_SERVO_SPEED_LIMIT = JOINT_SPEED_LIMIT
-"""[rad/s] on every joint's servo velocity reference (UR5e: 180 °/s); the arm-server refuses faster ones, and the
-admittance's inner loop keeps within it."""
-
-ARM_SERVO_ACCEL_LIMIT = JOINT_ACCEL_LIMIT
-"""[rad/s²] on every joint's servo acceleration reference; the arm-server refuses larger ones, and the admittance's
-inner loop keeps within it (hand guiding through the wrist alignment asked for 1,200)."""
 
 ARM_IMPEDANCE_GAINS = ImpedanceGains.critically_damped(
     stiffness=np.r_[np.full(3, 300.0), np.full(3, 20.0)],  # [N/m, N·m/rad]

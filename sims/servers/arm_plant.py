@@ -39,12 +39,11 @@ from links.zenoh import wire
 from links.zenoh.ros2 import Ros2Mirror, joint_state_cdr, pose_stamped_cdr, twist_stamped_cdr, wrench_stamped_cdr
 from links.zenoh.wire import PlantMode, ServoCommandMessage, TorqueCommandMessage
 from platforms.arm.actuation import TORQUE_RATE_LIMIT
-from platforms.arm.model import ArmState
+from platforms.arm.model import JOINT_ACCEL_LIMIT, JOINT_SPEED_LIMIT, ArmState
 from sims.plants.arm import ArmSim
 from sims.plants.scene_recording import SceneRecording
 from sims.rigs.arm import log_arm_scene
 from sims.rigs.stiff_press import joint_inertia
-from sims.rigs.tunings import ARM_SERVO_ACCEL_LIMIT, ARM_SERVO_SPEED_LIMIT
 
 JOINT_NAMES = ["shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3"]
 
@@ -68,8 +67,8 @@ class ArmLimits:
     """
 
     torque_rate: float = TORQUE_RATE_LIMIT
-    servo_speed: float = ARM_SERVO_SPEED_LIMIT
-    servo_accel: float = ARM_SERVO_ACCEL_LIMIT
+    servo_speed: float = JOINT_SPEED_LIMIT  # the limits the admittance's inner loop keeps within
+    servo_accel: float = JOINT_ACCEL_LIMIT
 
 
 class ArmPlant:
