@@ -257,16 +257,20 @@ HOST_STALL_SHARE = 0.5
 the period between its state's tick and the tick it was due: longer than the slack a median round trip leaves."""
 
 
-def late_anatomy(plant: dict, controller: dict, stalls: HostStalls | None = None, period: float = math.nan, deadline: float = ArmDeadlines.torque) -> dict:
+def late_anatomy(
+    plant: dict, controller: dict, stalls: HostStalls | None = None, period: float = math.nan, deadline: float = ArmDeadlines.torque, delay_ticks: int = 1
+) -> dict:
     """Where each late command's time went: per late tick, the segment of :data:`SEGMENTS` that
     overran its median the most, counted; each segment's p50 and p99 over all answered states
     [µs]; the controller's longest silence (between two commands put) [ms]; how many late commands
     coincided with a garbage collection in either process (one that overlapped the state's round
     trip); and each process's longest collection once serving [ms] (the controller's after its first
-    answer: before it, its warm-up's). With the probes' ``stalls``: how many late commands had a CPU
-    stalled for :data:`HOST_STALL_SHARE` of the ``period`` in their window (``late_in_host_stall``), and how
-    many holds began after a CPU was stalled for that share of the ``deadline`` before them (``holds_in_host_stall``,
-    of ``holds``)."""
+    answer: before it, its warm-up's). A late tick is one that applied a command not fresh, under the
+    plant's contract of ``delay_ticks`` periods (tick k is due the answer to state k − d); waiting and
+    hold ticks are not late. With the probes' ``stalls``: how many late commands had a CPU stalled for
+    :data:`HOST_STALL_SHARE` of the contract's d periods in their window, from their state's tick to the tick
+    they were due (``late_in_host_stall``), and how many holds began after a CPU was stalled for that share of
+    the ``deadline`` before them (``holds_in_host_stall``, of ``holds``)."""
     ticks = len(plant["state_sent"])
     sent_at = np.asarray(plant["state_sent"])
     arrived_at = np.full(ticks, np.nan)
@@ -284,8 +288,8 @@ def late_anatomy(plant: dict, controller: dict, stalls: HostStalls | None = None
     }
     from links.zenoh.wire import PlantMode
 
-    late_ticks = np.flatnonzero(~plant["fresh"].astype(bool) & (plant["mode"] != int(PlantMode.WAITING)))
-    late_states = set((late_ticks - 1).tolist())
+    late_ticks = np.flatnonzero(~plant["fresh"].astype(bool) & ~np.isin(plant["mode"], (int(PlantMode.WAITING), int(PlantMode.HOLD))))
+    late_states = set((late_ticks - delay_ticks).tolist())
     rows = np.flatnonzero(np.isin(seq, list(late_states)))
     medians = {name: float(np.nanmedian(values)) for name, values in parts.items()}
     blame = dict.fromkeys(SEGMENTS, 0)
@@ -301,8 +305,8 @@ def late_anatomy(plant: dict, controller: dict, stalls: HostStalls | None = None
     collections = [(start, start + seconds) for source in (plant, controller) for start, seconds in zip(source["gc_started"], source["gc_seconds"], strict=True) if start > serving]
     during_gc = sum(any(start < (arrived_at[seq[row]] if np.isfinite(arrived_at[seq[row]]) else np.inf) and end > sent_at[seq[row]] for start, end in collections) for row in rows)
     gaps = np.diff(controller["sent"]) * 1e3
-    windows = [(sent_at[tick - 1], sent_at[tick]) for tick in late_ticks if 0 < tick < ticks]
-    in_stall = None if stalls is None else sum(stalls.longest_in(*window) >= HOST_STALL_SHARE * period for window in windows)
+    windows = [(sent_at[tick - delay_ticks], sent_at[tick]) for tick in late_ticks if delay_ticks <= tick < ticks]
+    in_stall = None if stalls is None else sum(stalls.longest_in(*window) >= HOST_STALL_SHARE * delay_ticks * period for window in windows)
     held = plant["mode"] == int(PlantMode.HOLD)
     hold_starts = np.flatnonzero(held & ~np.r_[False, held[:-1]])
     holds_in_stall = None if stalls is None else sum(stalls.longest_in(sent_at[tick] - deadline, sent_at[tick]) >= HOST_STALL_SHARE * deadline for tick in hold_starts)
@@ -335,7 +339,7 @@ def closed_loop(rate: float, seconds: float, anatomy: bool = True, delay_ticks: 
             controller.wait(timeout=30)
             summary = last_json_line(read(controller.out))
         stalls = probed[0]
-        parts = late_anatomy(dict(np.load(traces[0])), dict(np.load(traces[1])), stalls, 1.0 / rate) if anatomy else {}
+        parts = late_anatomy(dict(np.load(traces[0])), dict(np.load(traces[1])), stalls, 1.0 / rate, delay_ticks=delay_ticks) if anatomy else {}
     ticks = status["tick"]
     return {
         "rate_hz": rate,
@@ -381,6 +385,18 @@ def networked_admittance_ratio(rate: float, delay_ticks: int = 1, duration: floa
     }
 
 
+def contract_ticks(milliseconds: float, rate: float) -> int:
+    """The plant's ``--delay-ticks`` for a contract of ``milliseconds`` at ``rate`` [Hz]: ⌈ms × rate⌉ periods.
+
+    Raises:
+        ValueError: not 1 to 10 periods (what this benchmark runs).
+    """
+    ticks = math.ceil(milliseconds * 1e-3 * rate - 1e-9) if math.isfinite(milliseconds) else 0
+    if not 1 <= ticks <= 10:
+        raise ValueError(f"a contract of {milliseconds!r} ms is {ticks} periods at {rate:g} Hz; this benchmark runs 1 to 10")
+    return ticks
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--child", nargs=3, metavar=("TRANSPORT", "PORT", "COUNT"), help=argparse.SUPPRESS)
@@ -395,7 +411,10 @@ def main() -> None:
         "--wakeup-latency", type=int, default=None, metavar="US",
         help="hold Linux's PM QoS bound on the CPUs' wake-up from idle for the whole run (links.realtime.request_wakeup_latency; 0: idle CPUs poll); default: the host's idle states",
     )  # fmt: skip
-    parser.add_argument("--delay-ticks", type=int, default=1, choices=range(1, 11), metavar="D", help="also run the loops under a contract of D periods (2-10; the plant's --delay-ticks)")
+    parser.add_argument(
+        "--contract-ms", type=float, default=None, metavar="MS",
+        help="also run the loops under a contract of MS milliseconds: the plant's --delay-ticks d = ⌈MS × rate⌉ periods at each rate (1 to 10)",
+    )  # fmt: skip
     args = parser.parse_args()
     if args.wakeup_latency is not None:
         refusal = request_wakeup_latency(args.wakeup_latency)
@@ -421,6 +440,9 @@ def main() -> None:
     from sims.tooling.processes import cpu_stress
 
     schedulings = {"SCHED_FIFO 50": "50", "ordinary": "0"} if args.ordinary else {"SCHED_FIFO 50": "50"}
+    contracts = [{500.0: 1, 1000.0: 1}]
+    if args.contract_ms is not None:
+        contracts.append({rate: contract_ticks(args.contract_ms, rate) for rate in (500.0, 1000.0)})
     rows = []
     for stress in (0, args.stress) if args.stress else (0,):
         with cpu_stress(stress):
@@ -428,15 +450,15 @@ def main() -> None:
             for scheduling, priority in schedulings.items():
                 os.environ["INTERACT_SCHED_FIFO"] = priority  # the children's --sched-fifo
                 print(f"closed loop, {condition}, {scheduling}: arm-server + controller --law impedance, 10⁴ ticks (load {os.getloadavg()[0]:.1f})")
-                for delay in sorted({1, args.delay_ticks}):
-                    contract = f"{scheduling}, d = {delay}"
+                for delays in contracts:
+                    contract = f"{scheduling}, d = {delays[500.0]} / {delays[1000.0]}"
                     loops = {}
                     for rate in (500.0, 1000.0):
-                        loops[rate] = closed_loop(rate, 1e4 / rate, delay_ticks=delay)
+                        loops[rate] = closed_loop(rate, 1e4 / rate, delay_ticks=delays[rate])
                         print(f"  {contract}: " + json.dumps(loops[rate]))
-                    ratios = admittance_ratios() if delay == 1 else networked_admittance_ratio(500.0, delay)
+                    ratios = admittance_ratios() if delays[500.0] == 1 else networked_admittance_ratio(500.0, delays[500.0])
                     print(f"arm-admittance over Zenoh at 500 Hz, {condition}, {contract}: " + json.dumps(ratios))
-                    ratios_1khz = networked_admittance_ratio(1000.0, delay)
+                    ratios_1khz = networked_admittance_ratio(1000.0, delays[1000.0])
                     print(f"arm-admittance over Zenoh at 1 kHz, {condition}, {contract}: " + json.dumps(ratios_1khz))
                     ratios = {**ratios, "rmse_ratio_vs_inprocess_1khz": ratios_1khz["rmse_ratio_vs_inprocess"], "commands_lost": ratios["commands_lost"] + ratios_1khz["commands_lost"]}
                     rows.append((condition, contract, stress, loops, ratios))

@@ -47,9 +47,13 @@ def solve_pose(model: ArmModel, T_world_target: pin.SE3, q0: np.ndarray, *, tole
 
 
 def scaled_within(vector: np.ndarray, bound: float) -> np.ndarray:
-    """``vector`` scaled down as a whole until no entry exceeds ``bound`` in magnitude (its direction kept)."""
+    """``vector`` scaled down as a whole until no entry exceeds ``bound`` in magnitude (its direction kept).
+
+    The scaled largest entry is ``bound`` to within rounding, which can land one ulp above it (about one
+    scaling in sixteen at random): the result is clipped to ``bound`` too, so a plant that refuses what is over it
+    never sees that ulp."""
     largest = float(np.max(np.abs(vector)))
-    return vector * (bound / largest) if largest > bound else vector
+    return np.clip(vector * (bound / largest), -bound, bound) if largest > bound else vector
 
 
 class ResolvedRate:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import math
 import os
 import signal
 import subprocess
@@ -126,6 +127,35 @@ def test_the_benchmark_blames_the_host_only_for_a_late_command_inside_a_long_sta
     assert anatomy["holds"] == 0
 
 
+@pytest.mark.parametrize(("stall_ms", "blamed"), [(2.4, 1), (1.6, 0)])
+def test_under_a_two_period_contract_the_window_is_two_periods_and_the_share_is_of_both(stall_ms: float, blamed: int) -> None:
+    """The same ten ticks under d = 2: tick 6 is due the answer to state 4 and it is late. A stall that starts
+    0.2 ms after state 4 and lasts 2.4 ms covers more than half the 4 ms of slack, the host's. It ends inside
+    [state 5, tick 6] too, so a one-period window would see it as well; 1.6 ms is under half the slack, not the host's."""
+    period, ticks = 2e-3, 10
+    sent = 100.0 + period * np.arange(ticks)
+    fresh = np.ones(ticks, dtype=bool)
+    fresh[:2] = False
+    fresh[6] = False
+    mode = np.full(ticks, int(PlantMode.TORQUE))
+    mode[:2] = int(PlantMode.WAITING)
+    plant, controller = _traces(sent, fresh, mode, np.array([seq for seq in range(ticks - 2) if seq != 4]))
+    stalls = HostStalls({0: np.array([[sent[4] + 0.2e-3, sent[4] + 0.2e-3 + stall_ms * 1e-3]])}, seconds=1.0)
+    anatomy = _zenoh_benchmark().late_anatomy(plant, controller, stalls, period, delay_ticks=2)
+    assert anatomy["late_by_segment"]["unanswered"] == 1
+    assert sum(anatomy["late_by_segment"].values()) == 1
+    assert anatomy["late_in_host_stall"] == blamed
+
+
+def test_a_contract_in_milliseconds_is_whole_periods_at_each_rate() -> None:
+    """4 ms is 2 periods at 500 Hz and 4 at 1 kHz; 3 ms rounds up to 2 at 500 Hz; 0 ms, NaN or 50 ms at 1 kHz are refused."""
+    contract_ticks = _zenoh_benchmark().contract_ticks
+    assert (contract_ticks(4.0, 500.0), contract_ticks(4.0, 1000.0), contract_ticks(3.0, 500.0), contract_ticks(2.0, 500.0)) == (2, 4, 2, 1)
+    for milliseconds in (0.0, math.nan, 50.0):
+        with pytest.raises(ValueError, match="periods"):
+            contract_ticks(milliseconds, 1000.0)
+
+
 @pytest.mark.parametrize(("stall_ms", "blamed"), [(12.0, 1), (8.0, 0)])
 def test_the_benchmark_blames_the_host_only_for_a_hold_after_a_long_stall(stall_ms: float, blamed: int) -> None:
     """40 ticks at 500 Hz, the plant in hold from tick 30 (20 ms deadline): a 12 ms stall in the 20 ms before
@@ -139,3 +169,4 @@ def test_the_benchmark_blames_the_host_only_for_a_hold_after_a_long_stall(stall_
     anatomy = _zenoh_benchmark().late_anatomy(plant, controller, stalls, period, deadline=0.020)
     assert anatomy["holds"] == 1
     assert anatomy["holds_in_host_stall"] == blamed
+    assert sum(anatomy["late_by_segment"].values()) == 9  # ticks 21-29 applied a stale command; the hold's ten are not late

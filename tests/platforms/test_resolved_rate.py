@@ -21,6 +21,18 @@ def test_scaling_within_a_bound_keeps_the_direction() -> None:
     assert scaled_within(inside, 2.0) is inside
 
 
+def test_a_scaled_vector_never_exceeds_its_bound_by_rounding() -> None:
+    """4.11 × (π / 4.11) rounds to one ulp above π: the arm-server, whose limit is π, refused such a reference
+    (one in a suite run). Over 10⁴ random vectors none may exceed the bound, and each keeps its direction."""
+    assert 4.11 * (np.pi / 4.11) > np.pi  # the rounding this guards
+    assert np.max(np.abs(scaled_within(np.array((4.11, -1.0)), np.pi))) == np.pi
+    rng = np.random.default_rng(0)
+    for vector in rng.normal(0.0, 5.0, (10_000, 6)):
+        scaled = scaled_within(vector, JOINT_SPEED_LIMIT)
+        assert np.max(np.abs(scaled)) <= JOINT_SPEED_LIMIT
+        np.testing.assert_allclose(scaled, vector * min(1.0, JOINT_SPEED_LIMIT / np.max(np.abs(vector))), rtol=1e-15)
+
+
 @pytest.mark.parametrize("limits", [(0.0, 1000.0), (np.pi, np.inf), (float("nan"), 1.0)])
 def test_absurd_servo_limits_are_refused(limits) -> None:
     with pytest.raises(ConfigurationError):
