@@ -17,7 +17,9 @@ Over the move, each ODOMETRY the :class:`~links.mavlink.offboard.OffboardClient`
   :attr:`TwistFigures.frame_slip_rms_m_s`; PX4's estimation error does not.
 
 The first comparison is the estimator's error plus the client's; LOCAL_POSITION_NED against the truth
-(:attr:`TwistFigures.estimator_rms_error_m_s`) is the estimator's alone.
+(:attr:`TwistFigures.estimator_rms_error_m_s`) is the estimator's alone. What the estimator is given is checked
+too: PX4's accelerometer as it reports it (HIGHRES_IMU, body FRD, its delta velocity less the estimated bias) against the truth's specific
+force R_bᵀ(p̈ − g), p̈ differenced from the truth's world velocity (:attr:`TwistFigures.accelerometer_rms_error_m_s2`).
 """
 
 from __future__ import annotations
@@ -61,6 +63,7 @@ MOVE_TIME = 8.0  # [s] each way (min-jerk: peak speed 1.875 |MOVE| / MOVE_TIME �
 TURN_SETTLE = 6.0  # [s] after the turn to TWIST_YAW, before the move
 PAUSE = 2.0  # [s] at the far end and after the return, inside the measured window
 ODOMETRY_PERIOD = 0.01  # [s] asked of PX4 for ODOMETRY
+ACCELEROMETER_PERIOD = 0.004  # [s] asked of PX4 for HIGHRES_IMU (every IMU sample of its 250 Hz lockstep)
 
 
 @dataclass
@@ -128,6 +131,9 @@ class ClientTwist:
     R_world_body: list[np.ndarray] = field(default_factory=list)
     positions_world: list[np.ndarray] = field(default_factory=list)
     estimate_velocities_world: dict[int, np.ndarray] = field(default_factory=dict)
+    accelerometer_times: list[float] = field(default_factory=list)
+    accelerometer_frd: list[np.ndarray] = field(default_factory=list)
+    """PX4's HIGHRES_IMU specific force, body FRD [m/s²], by its ``time_usec`` [s]."""
     dropped_odometry: int = 0
 
     def take(self, client: OffboardClient, m) -> None:
@@ -145,6 +151,11 @@ class ClientTwist:
             self.positions_world.append(t.T_world_body.translation.copy())
         elif kind == "LOCAL_POSITION_NED":
             self.estimate_velocities_world[m.time_boot_ms] = frames.ned_to_world(np.array((m.vx, m.vy, m.vz)))
+        elif kind == "HIGHRES_IMU":
+            accel = np.array((m.xacc, m.yacc, m.zacc))
+            if np.all(np.isfinite(accel)):
+                self.accelerometer_times.append(m.time_usec * 1e-6)
+                self.accelerometer_frd.append(accel)
 
 
 @dataclass(frozen=True)
@@ -172,6 +183,14 @@ class TwistFigures:
     """Smallest |yaw| over the move (world ENU): far enough from 0 for a frame slip to show."""
     best_lag_ms: float
     """The shift of the truth (−300…300 ms) that minimises the linear rms (negative: the estimate lags the truth)."""
+    accelerometer_rms_error_m_s2: float
+    """rms of |a_PX4 − R_bᵀ(p̈ − g)| (body FRD) over the move: the bridge's IMU as PX4 reads it against the truth
+    (white noise of 0.02 m/s² per axis goes in; a frame or rotation slip in the bridge shows as a part of g)."""
+    accelerometer_mean_error_m_s2: float
+    """|mean of a_PX4 − R_bᵀ(p̈ − g)| over the move. PX4's HIGHRES_IMU is its delta velocity less the estimator's
+    accelerometer bias (estimator_sensor_bias), and the bridge's accelerometer has none: this is the error of that
+    bias estimate, which the estimator's dead reckoning integrates."""
+    accelerometer_samples: int
     samples: int
     matched_estimates: int
     """ODOMETRY with a LOCAL_POSITION_NED of the same millisecond."""
@@ -192,6 +211,9 @@ TWIST_TARGETS = (
     at_least("true_peak_speed_m_s", 0.25, "m/s"),
     at_least("yaw_min_deg", 45.0, "deg"),
     reported("best_lag_ms", "ms"),
+    at_most("accelerometer_rms_error_m_s2", 0.05, "m/s²"),
+    reported("accelerometer_mean_error_m_s2", "m/s²"),
+    at_least("accelerometer_samples", 1000.0),
     at_least("samples", 500.0),
     at_least("matched_estimates", 200.0),
     equal("invalid_messages", 0.0),
@@ -208,6 +230,29 @@ def interpolate(times_from: np.ndarray, rows: np.ndarray, times: np.ndarray) -> 
 def rms_norm(rows: np.ndarray) -> float:
     """rms of the rows' Euclidean norms (NaN for none)."""
     return float(np.sqrt(np.mean(np.sum(rows**2, axis=1)))) if len(rows) else math.nan
+
+
+def specific_force_frd(truth: TruthRecord, gravity_world: np.ndarray) -> np.ndarray:
+    """The truth's specific force R_bᵀ(p̈ − g) in body FRD at each truth time [m/s²], p̈ the world velocity's central difference."""
+    from links.mavlink import frames
+
+    R = np.array(truth.R_world_body).reshape(-1, 3, 3)
+    velocity_world = np.einsum("kij,kj->ki", R, np.array(truth.twists_body).reshape(-1, 6)[:, :3])
+    accel_world = np.gradient(velocity_world, np.array(truth.times), axis=0)
+    return frames.body_to_frd(np.einsum("kji,kj->ki", R, accel_world - gravity_world).T).T
+
+
+def accelerometer_errors(client: ClientTwist, truth: TruthRecord, window: tuple[float, float]) -> np.ndarray:
+    """PX4's accelerometer less the truth's specific force (body FRD, interpolated to its times) within ``window``, one row per sample."""
+    from platforms.hexarotor import HexarotorModel
+
+    times, truth_times = np.array(client.accelerometer_times), np.array(truth.times)
+    inside = (times >= window[0]) & (times <= window[1])
+    inside &= (times >= truth_times[0] + 0.1) & (times <= truth_times[-1] - 0.1) if len(truth_times) > 2 else False
+    if not np.any(inside):
+        return np.zeros((0, 3))
+    true = interpolate(truth_times, specific_force_frd(truth, HexarotorModel.load().body.gravity_world), times[inside])
+    return np.array(client.accelerometer_frd).reshape(-1, 3)[inside] - true
 
 
 def twist_figures(client: ClientTwist, truth: TruthRecord, window: tuple[float, float], warnings: int, started: float) -> TwistFigures:
@@ -227,6 +272,7 @@ def twist_figures(client: ClientTwist, truth: TruthRecord, window: tuple[float, 
     estimate_world = np.array([client.estimate_velocities_world[ms] for ms in stamps[matched]]).reshape(-1, 3)
     errors = twists[:, :3] - true[:, :3]
     linear_rms, estimator_rms = rms_norm(errors), rms_norm(estimate_world - true_world[matched])
+    accelerometer = accelerometer_errors(client, truth, window)
     lags = np.arange(-300, 301) * 1e-3
     lag_rms = [rms_norm(twists[:, :3] - interpolate(truth_times, truth_twists[:, :3], times + lag)) for lag in lags] if len(times) else [math.nan]
     return TwistFigures(
@@ -240,6 +286,9 @@ def twist_figures(client: ClientTwist, truth: TruthRecord, window: tuple[float, 
         true_peak_speed_m_s=float(np.max(np.linalg.norm(true[:, :3], axis=1))) if len(true) else math.nan,
         yaw_min_deg=float(np.degrees(np.min(np.abs(np.arctan2(R[:, 1, 0], R[:, 0, 0]))))) if len(R) else math.nan,
         best_lag_ms=float(lags[int(np.nanargmin(lag_rms))] * 1e3) if len(times) else math.nan,
+        accelerometer_rms_error_m_s2=rms_norm(accelerometer),
+        accelerometer_mean_error_m_s2=float(np.linalg.norm(accelerometer.mean(axis=0))) if len(accelerometer) else math.nan,
+        accelerometer_samples=len(accelerometer),
         samples=len(times),
         matched_estimates=int(np.sum(matched)),
         invalid_messages=client.dropped_odometry + truth.invalid_messages,
@@ -271,8 +320,8 @@ def fly_px4_twist(report: ScenarioReport, *, trace: Path | None = None) -> None:
     """Real PX4 on the open scene: take off, turn to :data:`TWIST_YAW`, move :data:`MOVE` out and back, land; the
     client's twist against the bridge's truth over the move (:class:`TwistFigures`). With a ``trace`` path, the records
     go there (``numpy.savez``: the client's ``time``, ``twist_body``, ``R_world_body``, ``position``; the truth's, prefixed
-    ``truth_``; LOCAL_POSITION_NED's ``estimate_time_ms`` and ``estimate_velocity_world``; ``window``: the move's span in
-    vehicle time)."""
+    ``truth_``; LOCAL_POSITION_NED's ``estimate_time_ms`` and ``estimate_velocity_world``; HIGHRES_IMU's ``accelerometer_time``
+    and ``accelerometer_frd``; ``window``: the move's span in vehicle time)."""
     from links.mavlink import px4
     from links.mavlink.endpoint import mavlink
     from links.mavlink.offboard import SetpointStream
@@ -286,6 +335,7 @@ def fly_px4_twist(report: ScenarioReport, *, trace: Path | None = None) -> None:
             client.connect(timeout=60.0)
             request_streams(client)
             client.set_message_interval(mavlink.MAVLINK_MSG_ID_ODOMETRY, ODOMETRY_PERIOD, retries=5)
+            client.set_message_interval(mavlink.MAVLINK_MSG_ID_HIGHRES_IMU, ACCELEROMETER_PERIOD, retries=5)
             wait_for(
                 client,
                 lambda: pre_arm_ok(client) and "LOCAL_POSITION_NED" in client.latest and "ODOMETRY" in client.latest,
@@ -330,5 +380,7 @@ def fly_px4_twist(report: ScenarioReport, *, trace: Path | None = None) -> None:
             truth_position=truth.positions_world,
             estimate_time_ms=stamps,
             estimate_velocity_world=[samples.estimate_velocities_world[ms] for ms in stamps],
+            accelerometer_time=samples.accelerometer_times,
+            accelerometer_frd=samples.accelerometer_frd,
             window=window,
         )

@@ -92,7 +92,8 @@ def test_px4_wall_task_holds_the_force() -> None:
 def test_px4_twist_is_px4_s_estimate_in_the_body_frame() -> None:
     """Real PX4 at 60° of yaw, moving 1.4 m out and back at up to 0.3 m/s: the client's body twist turned into the world
     with its own attitude is PX4's LOCAL_POSITION_NED velocity (≤ 1 mm/s rms, where a frame slip gives ~0.18 m/s), and
-    against the bridge's truth it is off by at most 2 mm/s more than PX4's own estimate (sims.rigs.sitl_twist)."""
+    against the bridge's truth it is off by at most 2 mm/s more than PX4's own estimate; what PX4's estimator is given,
+    its accelerometer (HIGHRES_IMU), is the truth's specific force to ≤ 0.05 m/s² rms (sims.rigs.sitl_twist)."""
     metrics = _fly("px4", "--task", "twist")["metrics"]
     assert metrics["frame_slip_rms_m_s"]["value"] > 100 * metrics["client_vs_estimate_rms_m_s"]["value"]
 

@@ -27,10 +27,17 @@ def _velocity_world(t: np.ndarray) -> np.ndarray:
     return 0.3 * np.sin(2 * math.pi * t / 8.0)[:, None] * direction
 
 
-def _flight(client_body_velocity, estimate_error_world=(0.0, 0.0, 0.0), estimate_lag=0.0):
+def _specific_force_frd(t: float) -> np.ndarray:
+    """The move's specific force in body FRD, closed form: R_z(60°)ᵀ(v̇ − g), v̇ = 0.3 (2π/8) cos(2πt/8) along the move."""
+    direction = np.array((1.2, 0.6, 0.3)) / np.linalg.norm((1.2, 0.6, 0.3))
+    accel_world = 0.3 * (2 * math.pi / 8.0) * math.cos(2 * math.pi * t / 8.0) * direction
+    return frames.body_to_frd(R_YAW.T @ (accel_world - np.array((0.0, 0.0, -9.81))))
+
+
+def _flight(client_body_velocity, estimate_error_world=(0.0, 0.0, 0.0), estimate_lag=0.0, accelerometer=_specific_force_frd):
     """Truth every 4 ms from 0 to 20 s; the client's ODOMETRY every 10 ms and LOCAL_POSITION_NED every 20 ms from
     2 to 18 s, the estimate being the truth ``estimate_lag`` s late plus ``estimate_error_world``; the client's body
-    velocity is ``client_body_velocity(v_estimate_world)``."""
+    velocity is ``client_body_velocity(v_estimate_world)``; HIGHRES_IMU every 4 ms from 2 to 18 s, ``accelerometer(t)``."""
     truth = TruthRecord()
     for t in np.arange(0.0, 20.0, 0.004):
         truth.times.append(t)
@@ -47,6 +54,9 @@ def _flight(client_body_velocity, estimate_error_world=(0.0, 0.0, 0.0), estimate
         client.positions_world.append(np.zeros(3))
         if k % 2 == 0:
             client.estimate_velocities_world[round(t * 1e3)] = v_estimate
+    for t in np.arange(2.0, 18.0, 0.004):
+        client.accelerometer_times.append(t)
+        client.accelerometer_frd.append(accelerometer(t))
     return client, truth
 
 
@@ -88,6 +98,34 @@ def test_a_client_that_takes_the_world_velocity_for_the_body_s_fails() -> None:
     report.judge(figures, TWIST_TARGETS)
     assert not report.passed
     assert not report.metric("client_vs_estimate_rms_m_s").ok and not report.metric("excess_over_estimator_m_s").ok
+
+
+def test_the_accelerometer_px4_reports_is_checked_against_the_truth_s_specific_force() -> None:
+    """An accelerometer that reads the closed-form specific force plus a constant bias b: its rms and mean error are
+    |b| (the truth's p̈ differenced on its 4 ms grid); one read in FLU instead of FRD is 2 g off and fails the target."""
+    bias = np.array((0.003, -0.002, 0.004))
+    client, truth = _flight(lambda v: R_YAW.T @ v, accelerometer=lambda t: _specific_force_frd(t) + bias)
+    figures = twist_figures(client, truth, (2.0, 18.0), warnings=0, started=0.0)
+    assert figures.accelerometer_rms_error_m_s2 == pytest.approx(np.linalg.norm(bias), abs=1e-6)
+    assert figures.accelerometer_mean_error_m_s2 == pytest.approx(np.linalg.norm(bias), abs=1e-6)
+    assert figures.accelerometer_samples == 4000
+    client, truth = _flight(lambda v: R_YAW.T @ v, accelerometer=lambda t: frames.frd_to_body(_specific_force_frd(t)))
+    report = ScenarioReport("sitl-px4-twist")
+    report.judge(twist_figures(client, truth, (2.0, 18.0), warnings=0, started=0.0), TWIST_TARGETS)
+    assert report.metric("accelerometer_rms_error_m_s2").value == pytest.approx(2 * 9.81, rel=1e-3)
+    assert not report.passed and not report.metric("accelerometer_rms_error_m_s2").ok
+
+
+def test_client_twist_keeps_px4_s_accelerometer_by_its_time_and_drops_a_nan_one() -> None:
+    record, client = ClientTwist(), OffboardClient("udpout:127.0.0.1:9")
+    try:
+        for xacc in (0.1, math.nan):
+            message = _decoded(lambda mav, x=xacc: mav.highres_imu_encode(7_000_000, x, -0.2, -9.8, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))
+            record.take(client, message)
+    finally:
+        client.close()
+    assert record.accelerometer_times == [7.0]
+    np.testing.assert_allclose(record.accelerometer_frd, [(0.1, -0.2, -9.8)], rtol=1e-6)
 
 
 def test_an_estimate_30_ms_late_shows_as_the_best_lag() -> None:
