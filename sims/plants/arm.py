@@ -252,18 +252,27 @@ class ArmSim:
     ) -> None:
         """Run the embedded joint servo (as UR's servoj) for ``period`` seconds.
 
-        Inside, at every physics step: τ = M(q)(q̈_ref + K_d (q̇_ref − q̇) + K_p (q_ref − q)) + b(q, q̇)
-        + D q̇ (+ ``feedforward``), with MuJoCo's own M and bias: a critically damped joint loop at
+        ``position_ref``, ``velocity_ref``, ``accel_ref`` (q_e, q̇_e, q̈_e) are the target for the end of the
+        period, as servoj's q is reached at the end of its time t. Over the period the servo tracks the
+        target's own trajectory, back-interpolated at constant acceleration: with r the time left to the
+        period's end, q_ref = q_e − q̇_e r + ½ q̈_e r², q̇_ref = q̇_e − q̈_e r, q̈_ref = q̈_e (a target held
+        over the whole period instead would put the joints about one period ahead of it). Inside, at
+        every physics step: τ = M(q)(q̈_ref + K_d (q̇_ref − q̇) + K_p (q_ref − q)) + b(q, q̇) + D q̇
+        (+ ``feedforward``), with MuJoCo's own M and bias: a critically damped joint loop at
         ``servo_frequency``, clipped to the motors' range (``data.ctrl`` is what they apply). A
         controller reaches the arm only through it.
         """
         accel_ref = np.zeros(self.nv_arm) if accel_ref is None else accel_ref
         n = self.nv_arm
-        for _ in range(physics_substeps(period, self.physics_period)):
+        substeps = physics_substeps(period, self.physics_period)
+        for substep in range(substeps):
             mujoco.mj_step1(self.model, self.data)  # M and the bias at the current state
             q, dq = self.data.qpos[:n], self.data.qvel[:n]
             mujoco.mj_fullM(self.model, self.data, self._mass)
-            accel = accel_ref + self._servo_kd * (velocity_ref - dq) + self._servo_kp * (position_ref - q)
+            left = (substeps - substep) * self.physics_period  # r: from this physics step's state to the period's end
+            velocity = velocity_ref - left * accel_ref
+            position = position_ref - left * (velocity_ref - 0.5 * left * accel_ref)
+            accel = accel_ref + self._servo_kd * (velocity - dq) + self._servo_kp * (position - q)
             self.data.ctrl[:] = self._mass[:n, :n] @ accel + self.data.qfrc_bias[:n] + self._damping * dq
             if feedforward is not None:
                 self.data.ctrl[:] += feedforward

@@ -721,7 +721,7 @@ HOLD_DURATION = 10.0  # [s] no hand on the tool
 GUIDE_FILTER = LowPassDesign(order=2, cutoff=100.0, sample_rate=1.0 / ARM_PERIOD)
 """Hand guiding's low-pass: 100 Hz. The filter's delay shows in the tool's tracking of the admittance
 ODE (driven by the unfiltered hand force): with an ideal sensor and exact parameters, tracking_rmse_m is
-0.38 mm unfiltered, 0.61 mm at 100 Hz and 2.1 mm at 40 Hz (the 2nd-order Butterworth's ~5.6 ms group delay)."""
+0.13 mm unfiltered, 0.93 mm at 100 Hz and 2.4 mm at 40 Hz (the 2nd-order Butterworth's ~5.6 ms group delay)."""
 GUIDE_DURATION = 8.0  # [s] arm-admittance's hand profile
 
 

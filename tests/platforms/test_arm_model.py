@@ -148,6 +148,20 @@ def test_torque_rate_limit(arm) -> None:
     assert np.max(np.abs(command.torque - task.gravity_torque)) <= 1.0 + 1e-12
 
 
+@pytest.mark.parametrize("period", [2e-3, 1e-3])
+def test_the_servo_reaches_each_target_at_the_end_of_its_period_not_before(period: float) -> None:
+    """A joint ramp q(t) = q₀ + v t sent as end-of-period targets (q(t + h), v): the servo tracks the ramp itself,
+    so at every period's end the joints are at q(t) (to 1e-9 rad). Holding the target over the whole period instead
+    put them 0.62 (500 Hz) to 0.75 (1 kHz) of v h ahead of it."""
+    from sims.plants.arm import ArmSim, build_arm_model
+
+    sim, v = ArmSim(build_arm_model(None), HOME), np.full(6, 0.3)
+    for k in range(round(1.0 / period)):
+        sim.step_servo(HOME + v * (k + 1) * period, v, period, np.zeros(6))
+        if sim.time > 0.2:
+            np.testing.assert_allclose(sim.data.qpos[:6], HOME + v * sim.time, rtol=0, atol=1e-9)
+
+
 def test_tool_force_sensor_reads_zero_in_free_motion() -> None:
     """Fast joint motion through the servo, no contact: the compensated F/T reading is zero."""
     import math
