@@ -278,7 +278,7 @@ def late_anatomy(
         if answers < ticks and np.isnan(arrived_at[answers]):
             arrived_at[answers] = arrival
     seq = controller["seq"].astype(int)
-    keep = seq < ticks - 1
+    keep = seq < ticks - delay_ticks  # states whose due tick the run reached
     seq = seq[keep]
     parts = {
         "out": controller["arrived"][keep] - sent_at[seq],
@@ -441,8 +441,8 @@ def main() -> None:
 
     schedulings = {"SCHED_FIFO 50": "50", "ordinary": "0"} if args.ordinary else {"SCHED_FIFO 50": "50"}
     contracts = [{500.0: 1, 1000.0: 1}]
-    if args.contract_ms is not None:
-        contracts.append({rate: contract_ticks(args.contract_ms, rate) for rate in (500.0, 1000.0)})
+    if args.contract_ms is not None and (longer := {rate: contract_ticks(args.contract_ms, rate) for rate in (500.0, 1000.0)}) not in contracts:
+        contracts.append(longer)
     rows = []
     for stress in (0, args.stress) if args.stress else (0,):
         with cpu_stress(stress):

@@ -256,7 +256,7 @@ class ArmSim:
         period, as servoj's q is reached at the end of its time t. Over the period the servo tracks the
         target's own trajectory, back-interpolated at constant acceleration: with r the time left to the
         period's end, q_ref = q_e − q̇_e r + ½ q̈_e r², q̇_ref = q̇_e − q̈_e r, q̈_ref = q̈_e (a target held
-        over the whole period instead would put the joints about one period ahead of it). Inside, at
+        over the whole period instead put the joints 0.6–0.75 of a period ahead of a ramp). Inside, at
         every physics step: τ = M(q)(q̈_ref + K_d (q̇_ref − q̇) + K_p (q_ref − q)) + b(q, q̇) + D q̇
         (+ ``feedforward``), with MuJoCo's own M and bias: a critically damped joint loop at
         ``servo_frequency``, clipped to the motors' range (``data.ctrl`` is what they apply). A

@@ -162,6 +162,21 @@ def test_the_servo_reaches_each_target_at_the_end_of_its_period_not_before(perio
             np.testing.assert_allclose(sim.data.qpos[:6], HOME + v * sim.time, rtol=0, atol=1e-9)
 
 
+def test_the_servo_follows_a_parabola_given_as_end_of_period_targets() -> None:
+    """q(t) = q₀ + ½ a t² as (q, q̇, q̈) at each period's end, 500 Hz: the joints stay within 2e-5 rad of it (6e-6
+    measured, MuJoCo's own integration error at this size). With q̇_ref = q̇_e + q̈_e r (the sign flipped) they are
+    7e-5 off, and with the velocity held at q̇_e over the period 3.6e-5. (The ½ q̈_e r² term moves them by less than
+    the integration error here: flipping its sign is not visible at this scale.)"""
+    from sims.plants.arm import ArmSim, build_arm_model
+
+    sim, a, period = ArmSim(build_arm_model(None), HOME), np.full(6, 2.0), 2e-3
+    for k in range(300):
+        t = (k + 1) * period
+        sim.step_servo(HOME + 0.5 * a * t * t, a * t, period, a)
+        if sim.time > 0.2:
+            np.testing.assert_allclose(sim.data.qpos[:6], HOME + 0.5 * a * sim.time**2, rtol=0, atol=2e-5)
+
+
 def test_tool_force_sensor_reads_zero_in_free_motion() -> None:
     """Fast joint motion through the servo, no contact: the compensated F/T reading is zero."""
     import math
@@ -171,7 +186,7 @@ def test_tool_force_sensor_reads_zero_in_free_motion() -> None:
     sim = ArmSim(build_arm_model(None), HOME)
     worst = 0.0
     for k in range(1000):
-        t, w = k * 1e-3, 2 * math.pi * 0.8
+        t, w = (k + 1) * 1e-3, 2 * math.pi * 0.8  # the target for the end of the period
         sim.step_servo(HOME + 0.4 * math.sin(w * t), np.full(6, 0.4 * w * math.cos(w * t)), 1e-3, np.full(6, -0.4 * w * w * math.sin(w * t)))
         worst = max(worst, float(np.max(np.abs(sim.state().wrench_ext_tool))))
     assert worst < 1e-9
