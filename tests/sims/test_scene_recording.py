@@ -395,6 +395,7 @@ def test_a_remote_arm_is_redrawn_from_its_plants_trace(tmp_path) -> None:
     np.testing.assert_allclose(spring["Arrows3D:vectors"][0], -INTO_WORLD * 1.0 * FORCE_SCALE, rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_arm_admittance_records_the_arm_the_hand_and_the_model_beside_its_plots(tmp_path) -> None:
     """arm-admittance --record: the links, tool and desired frames, the hand's and the F/T's arrows,
     the model's point, the tool's and the model's paths, the scalar series under /arm_admittance, a 3-D view beside the plots;
