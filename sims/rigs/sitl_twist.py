@@ -232,6 +232,12 @@ def rms_norm(rows: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.sum(rows**2, axis=1)))) if len(rows) else math.nan
 
 
+def within_truth(times: np.ndarray, window: tuple[float, float], truth_times: np.ndarray) -> np.ndarray:
+    """Which ``times`` are inside ``window`` and 0.1 s inside the truth's record (where it can be interpolated)."""
+    inside = (times >= window[0]) & (times <= window[1])
+    return inside & (times >= truth_times[0] + 0.1) & (times <= truth_times[-1] - 0.1) if len(truth_times) > 1 else np.zeros_like(inside)
+
+
 def specific_force_frd(truth: TruthRecord, gravity_world: np.ndarray) -> np.ndarray:
     """The truth's specific force R_bᵀ(p̈ − g) in body FRD at each truth time [m/s²], p̈ the world velocity's central difference."""
     from links.mavlink import frames
@@ -247,8 +253,7 @@ def accelerometer_errors(client: ClientTwist, truth: TruthRecord, window: tuple[
     from platforms.hexarotor import HexarotorModel
 
     times, truth_times = np.array(client.accelerometer_times), np.array(truth.times)
-    inside = (times >= window[0]) & (times <= window[1])
-    inside &= (times >= truth_times[0] + 0.1) & (times <= truth_times[-1] - 0.1) if len(truth_times) > 2 else False
+    inside = within_truth(times, window, truth_times)
     if not np.any(inside):
         return np.zeros((0, 3))
     true = interpolate(truth_times, specific_force_frd(truth, HexarotorModel.load().body.gravity_world), times[inside])
@@ -258,8 +263,7 @@ def accelerometer_errors(client: ClientTwist, truth: TruthRecord, window: tuple[
 def twist_figures(client: ClientTwist, truth: TruthRecord, window: tuple[float, float], warnings: int, started: float) -> TwistFigures:
     """The figures from the client's samples within ``window`` (vehicle time [s]), the truth and LOCAL_POSITION_NED."""
     times, truth_times = np.array(client.times), np.array(truth.times)
-    inside = (times >= window[0]) & (times <= window[1])
-    inside &= (times >= truth_times[0] + 0.1) & (times <= truth_times[-1] - 0.1) if len(truth_times) > 1 else False
+    inside = within_truth(times, window, truth_times)
     times = times[inside]
     twists, R = np.array(client.twists_body).reshape(-1, 6)[inside], np.array(client.R_world_body).reshape(-1, 3, 3)[inside]
     truth_twists = np.array(truth.twists_body).reshape(-1, 6)
