@@ -4,9 +4,11 @@ Each state that arrives is answered by one command (torques, servo references or
 by the command's type) that names the state's seq. When several states queued up while the
 previous one was being computed, every one of them is still stepped through the controller, in
 order, so its integrators (an admittance's compliant frame, a force loop's integral, the
-resolved-rate reference) advance exactly as the plant's clock did; only the newest is answered
-(the others are counted ``superseded``): a controller never answers old data, and never loses
-time either. The controller is built from the first state it receives, so a law can start from
+resolved-rate reference) advance exactly as the plant's clock did. Each is answered whose answer
+is still due: the plant applies the answer to state j at tick j + d (its contract of d periods),
+so the newest state's seq n is the plant's tick now, and state j is answered when j + d > n. The
+others are counted ``superseded``: a controller never answers what the plant can only apply late,
+and never loses time either. The controller is built from the first state it receives, so a law can start from
 where the arm is (bumpless: its first command is what holds the arm still). Once the first law is
 built and warmed up, the objects alive are frozen out of the garbage collector
 (:mod:`links.collector`): a full collection of them took 25–30 ms here, past the plant's 20 ms
@@ -53,6 +55,7 @@ from links.realtime import current_scheduling
 from links.zenoh import wire
 from links.zenoh.endpoint import LinkEndpoint, PeerNotFound
 from links.zenoh.keys import stream_name
+from links.zenoh.sequence import ticks_after
 from platforms.arm.controllers import ServoReference
 from platforms.arm.model import ArmState
 from platforms.hexarotor.controllers import BodyState
@@ -122,8 +125,8 @@ def command_payload(command: PlatformCommand, stream: int, seq: int, stamp: floa
     raise TypeError(f"expected a TorqueCommand, ServoReference or WrenchCommand, got {type(command).__name__}")
 
 
-def timing_contract(status: dict) -> tuple[float, float]:
-    """(period, actuation delay) [s] from a plant's status: its ``period`` and ``delay_ticks``
+def timing_contract(status: dict) -> tuple[float, int]:
+    """(period [s], actuation delay [periods]) from a plant's status: its ``period`` and ``delay_ticks``
     (:mod:`sims.servers.plant_server`).
 
     Raises:
@@ -133,7 +136,7 @@ def timing_contract(status: dict) -> tuple[float, float]:
     period, ticks = status.get("period"), status.get("delay_ticks")
     if not (type(period) in (float, int) and 0.0 < period <= 1.0 and type(ticks) is int and 1 <= ticks <= 1000):  # JSON true is no tick count
         raise ConfigurationError(f"the plant's status gives no valid timing contract (period {period!r} s, delay_ticks {ticks!r})")
-    return float(period), ticks * float(period)
+    return float(period), ticks
 
 
 WAKE_AFTER = 0.1
@@ -260,29 +263,31 @@ class RemoteController:
         for _ in range(3):
             scratch.step(state)
 
-    def _answer(self, messages: list[tuple[float, wire.JointStateMessage | wire.BodyStateMessage]], period: float, actuation_delay: float) -> None:
-        woke = time.perf_counter()
-        arrived, message = messages[-1]
-        try:
-            for _, earlier in messages[:-1]:
-                self._step(earlier, period, actuation_delay)
-            command = self._step(message, period, actuation_delay)
-        except STEP_ERRORS:
-            self.step_errors += 1
-            self.controller = None
-            return
-        finally:
-            self.superseded += len(messages) - 1
-        if not _finite(command):
-            self.nonfinite_commands += 1
-            self.controller = None
-            return
-        computed = time.perf_counter()
-        self._commands.put(command_payload(command, self.endpoint.stream, self._seq, message.header.time, message.header.seq))
-        self._seq += 1
-        self.answered += 1
-        for name, value in zip(TIMING, (message.header.seq, arrived, woke, computed, time.perf_counter()), strict=True):
-            self.timing[name].append(value)
+    def _answer(self, messages: list[tuple[float, wire.JointStateMessage | wire.BodyStateMessage]], period: float, delay_ticks: int) -> None:
+        """Step every queued state in order; answer those whose answers are still due (see the module docstring)."""
+        newest = messages[-1][1].header.seq
+        actuation_delay = delay_ticks * period
+        for arrived, message in messages:
+            woke = time.perf_counter()
+            try:
+                command = self._step(message, period, actuation_delay)
+            except STEP_ERRORS:
+                self.step_errors += 1
+                self.controller = None
+                return
+            if ticks_after(newest, message.header.seq) >= delay_ticks:  # due at or before the tick of the newest state: already late
+                self.superseded += 1
+                continue
+            if not _finite(command):
+                self.nonfinite_commands += 1
+                self.controller = None
+                return
+            computed = time.perf_counter()
+            self._commands.put(command_payload(command, self.endpoint.stream, self._seq, message.header.time, message.header.seq))
+            self._seq += 1
+            self.answered += 1
+            for name, value in zip(TIMING, (message.header.seq, arrived, woke, computed, time.perf_counter()), strict=True):
+                self.timing[name].append(value)
 
     def run(self, *, max_wall_time: float = math.inf, plant_timeout: float = 10.0, silence_timeout: float = 2.0) -> dict:
         """Serve until the plant goes away (or the limits); a summary of the run.
@@ -296,13 +301,13 @@ class RemoteController:
         status = self.endpoint.query_json(self.endpoint.keys.status, timeout=plant_timeout)
         if status is None:
             raise PeerNotFound("plant", self.endpoint.keys.status, plant_timeout, reply=True)
-        period, actuation_delay = timing_contract(status)
+        period, delay_ticks = timing_contract(status)
         self._status = self._status or status
         with self.collections:
-            self._serve(period, actuation_delay, max_wall_time, silence_timeout)
+            self._serve(period, delay_ticks, max_wall_time, silence_timeout)
         return self.summary()
 
-    def _serve(self, period: float, actuation_delay: float, max_wall_time: float, silence_timeout: float) -> None:
+    def _serve(self, period: float, delay_ticks: int, max_wall_time: float, silence_timeout: float) -> None:
         start = listening_since = time.perf_counter()
         self.ended = "the wall-time limit"
         while time.perf_counter() - start < max_wall_time:
@@ -323,7 +328,7 @@ class RemoteController:
                 self.ended = "refused by the plant (it obeys another controller)"
                 break
             if not self.refused:
-                self._answer(messages, period, actuation_delay)
+                self._answer(messages, period, delay_ticks)
                 listening_since = time.perf_counter()  # a long step (the first one compiles) is not the plant's silence
 
     def save_timing(self, path: str) -> None:

@@ -15,6 +15,12 @@ _WRAP = 1 << 32
 _HALF = 1 << 31
 
 
+def ticks_after(seq: int, earlier: int) -> int:
+    """How many ticks ``seq`` is after ``earlier`` (negative: before), modulo 2³²."""
+    difference = (seq - earlier) % _WRAP
+    return difference - _WRAP if difference >= _HALF else difference
+
+
 class SequenceTracker:
     """Counts what arrived, what was lost and what came out of order (see the module docstring)."""
 

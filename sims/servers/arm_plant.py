@@ -8,7 +8,10 @@ controller, status). The arm's part:
   :mod:`interaction.ft` pipeline, as the sensor's driver beside a real arm would
   (:class:`sims.rigs.wrist_ft.RealisticWristSim`; ``--ft-sensor ideal``: the ideal one);
 * commands: torque → the motors, deadline 20 ms; servo → the embedded joint servo (q_r, q̇_r, q̈_r),
-  deadline 100 ms;
+  deadline 100 ms. A late command (the due one has not come: the server applies the newest earlier
+  one) is a torque re-applied as it is, or a servo reference carried along its own velocity over
+  the periods it is late (:meth:`ArmPlant.carried_servo_target`: first-order hold), so a stalled
+  controller does not stop an arm the law was moving;
 * limits, as a motor driver has them: a torque command is clamped to the motors' range (the MJCF's
   ctrlrange) and then to the rate limit from the torque applied last; that value, and only that,
   is applied, published as applied and held. A servo reference outside the joint range, or faster
@@ -144,7 +147,13 @@ class ArmPlant:
         self.clamped_commands += not np.array_equal(limited, torque)
         return limited
 
-    def apply(self, command: wire.Message, period: float) -> PlantMode:
+    def carried_servo_target(self, command: ServoCommandMessage, ahead: float) -> tuple[np.ndarray, np.ndarray]:
+        """A late servo reference carried ``ahead`` seconds past its own instant at its velocity (q_e + q̇_e·ahead,
+        q̇_e; q̈ = 0: within the speed limit it was checked against), stopped at the joint range."""
+        position = np.clip(command.position + ahead * command.velocity, self._joint_lower, self._joint_upper)
+        return position, np.where(position == command.position + ahead * command.velocity, command.velocity, 0.0)
+
+    def apply(self, command: wire.Message, period: float, late_ticks: int) -> PlantMode:
         if isinstance(command, TorqueCommandMessage):
             torque = command.torque
             if self.channel is not None:
@@ -158,8 +167,11 @@ class ArmPlant:
                 applied = self._limited(torque, period)
             self.sim.step_torque(applied, period)
             mode = PlantMode.TORQUE
-        else:
+        elif late_ticks == 0:
             self.sim.step_servo(command.position, command.velocity, period, command.accel)
+            mode = PlantMode.SERVO
+        else:
+            self.sim.step_servo(*self.carried_servo_target(command, late_ticks * period), period)
             mode = PlantMode.SERVO
         self.applied_torque = self.sim.data.ctrl[: self.joints].copy()
         return mode

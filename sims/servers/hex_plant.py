@@ -118,7 +118,8 @@ class HexPlant:
                 return "setpoint acceleration beyond the limit"
         return None
 
-    def apply(self, command: wire.Message, period: float) -> PlantMode:
+    def apply(self, command: wire.Message, period: float, late_ticks: int) -> PlantMode:
+        """Apply the wrench, or fly to the setpoint; a late one is re-applied as it is."""
         if isinstance(command, BodyWrenchCommandMessage):
             self.loop.apply_body_wrench(command.wrench_body)
             return PlantMode.WRENCH

@@ -20,7 +20,9 @@ The command applied is one of:
 
 * the command due (it answers k − d: ``fresh_commands``);
 * the newest earlier command, if any command answering a state sent arrived within its interface's deadline
-  (``late_commands``: the due one is later than d whole periods);
+  (``late_commands``: the due one is later than d whole periods). The plant is told how many periods
+  older than the due one its state is, and carries it over them as its interface defines (the arm's
+  servo along the reference's velocity: :mod:`sims.servers.arm_plant`);
 * otherwise **hold**: the deadline watchdog trips (no valid command for T), the plant takes its
   own safe action (:meth:`Plant.hold`) and the status says ``hold`` until a valid command
   arrives again. Before the first command is due (k < d) the plant holds in ``waiting``. With a
@@ -61,6 +63,7 @@ from links.zenoh import wire
 from links.zenoh.endpoint import LinkEndpoint, PeerNotFound
 from links.zenoh.keys import stream_name
 from links.zenoh.ros2 import Ros2Mirror
+from links.zenoh.sequence import ticks_after
 from links.zenoh.wire import PlantMode
 from sims.plants.scene_recording import SceneRecording, decimation
 
@@ -94,8 +97,9 @@ class Plant(Protocol):
         Called on the link's thread: it reads only the plant's fixed limits."""
         ...
 
-    def apply(self, command: wire.Message, period: float) -> PlantMode:
-        """Run one period under ``command``; the mode it ran in."""
+    def apply(self, command: wire.Message, period: float, late_ticks: int) -> PlantMode:
+        """Run one period under ``command``, which answers a state ``late_ticks`` periods older than the
+        one due (0: the due command; more: a late tick); the mode it ran in."""
         ...
 
     def trip(self, mode: PlantMode) -> None:
@@ -127,12 +131,6 @@ SCHEDULE_SLACK = 0.1
 
 MAX_DELAY_TICKS = 1000
 """The longest actuation delay a server accepts [periods] (1 s at 1 kHz)."""
-
-
-def _ticks_after(seq: int, earlier: int) -> int:
-    """How many ticks ``seq`` is after ``earlier`` (negative: before), modulo 2³²."""
-    difference = (seq - earlier) & SEQ_MASK
-    return difference - (SEQ_MASK + 1) if difference > SEQ_MASK >> 1 else difference
 
 
 class PlantServer:
@@ -205,6 +203,7 @@ class PlantServer:
         self._published_at = np.full(backlog, -math.inf)  # ring: when state seq s left, at s mod backlog
         self._pending: dict[int, wire.Message] = {}  # commands not yet due, by the seq they answer
         self._last: wire.Message | None = None  # the newest command that was due
+        self._late_ticks = 0  # how many periods older than the due one the state the applied command answers is
         self._heard = -math.inf  # perf_counter() of the newest command that answers a state sent
         self._fresh = self._arrived = False
         self._chosen_at = self._state_sent = self._wall_start
@@ -268,7 +267,7 @@ class PlantServer:
         ring = len(self._published_at)
         for arrival, command in self.commands.take_stamped():
             self._arrived = True
-            age = _ticks_after(self.tick & SEQ_MASK, command.answers)
+            age = ticks_after(self.tick & SEQ_MASK, command.answers)
             if age < 0 or age > self.tick:
                 self.future_answers += 1
                 continue
@@ -280,19 +279,21 @@ class PlantServer:
             self._heard = arrival
 
     def _command_for_this_tick(self) -> wire.Message | None:
-        """The command to apply over this period, or None for hold (see the module docstring)."""
+        """The command to apply over this period, or None for hold (see the module docstring); ``_late_ticks``
+        says how many periods older than the due one the state it answers is."""
         self._take_commands()
         self._chosen_at = time.perf_counter()
         self._fresh = False
         if self.tick < self.delay_ticks:
             return None  # no command is due yet: waiting
         due = (self.tick - self.delay_ticks) & SEQ_MASK
-        ready = sorted((answers for answers in self._pending if _ticks_after(due, answers) >= 0), key=lambda answers: _ticks_after(answers, due))
+        ready = sorted((answers for answers in self._pending if ticks_after(due, answers) >= 0), key=lambda answers: ticks_after(answers, due))
         for answers in ready:  # oldest first: the newest one due or overtaken is kept
             self._last = self._pending.pop(answers)
         if self._last is None:
             return None
         command = self._last
+        self._late_ticks = ticks_after(due, command.answers)
         if ready and command.answers == due:
             self._fresh = True
             self.fresh_commands += 1
@@ -316,7 +317,7 @@ class PlantServer:
 
     def _apply(self, command: wire.Message | None) -> None:
         if command is not None:
-            self.mode = self.plant.apply(command, self.period)
+            self.mode = self.plant.apply(command, self.period, self._late_ticks)
             return
         if self.mode not in (PlantMode.WAITING, PlantMode.HOLD):
             self.watchdog_trips += 1

@@ -241,6 +241,36 @@ def _factory(law: str):
     return remote_laws.LAWS[law]
 
 
+class _NamingLaw:
+    """A law whose torque names the state it answers (its first joint position carries the seq)."""
+
+    def step(self, measured):
+        from interaction.types import TorqueCommand
+
+        return TorqueCommand(np.full(6, measured.position[0]))
+
+    def params(self):
+        raise NotImplementedError
+
+
+@pytest.mark.parametrize(("delay_ticks", "answered"), [(1, [13]), (3, [11, 12, 13]), (10, [10, 11, 12, 13])])
+def test_queued_states_are_answered_while_their_answers_are_still_due(pair, stand_in_plant, delay_ticks, answered) -> None:
+    """States 10–13 queued at once (the newest, 13, is the plant's tick now): under a contract of d periods the plant
+    applies the answer to state j at tick j + d, so j is answered when j + d > 13, the others stepped and counted
+    superseded. With d = 1 that is the newest only."""
+    plant, controller = pair
+    remote = RemoteController(controller, lambda first, period, actuation_delay: _NamingLaw(), params={})
+    z = np.zeros(6)
+    queued = [(0.0, wire.decode(wire.encode_joint_state(plant.stream, seq, 0.002 * seq, wire.PlantMode.TORQUE, np.full(6, float(seq)), z, z, z))) for seq in range(10, 14)]
+    remote._answer(queued, 0.002, delay_ticks)
+    assert _wait_for(lambda: stand_in_plant.commands.counts()["received"] >= len(answered), 3.0)
+    time.sleep(0.1)  # nothing more comes
+    commands = stand_in_plant.commands.take()
+    assert [command.answers for command in commands] == answered
+    assert [command.torque[0] for command in commands] == [float(seq) for seq in answered]  # each answers its own state
+    assert remote.answered == len(answered) and remote.superseded == 4 - len(answered)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("law", ["impedance", "admittance", "raising"])
 def test_the_remote_controller_loop_survives_wire_valid_extreme_states(pair, stand_in_plant, law) -> None:

@@ -74,7 +74,7 @@ class Served:
         arrivals, command = self.inbox.latest()
         if arrivals > self._consumed:
             self._consumed = arrivals
-            self.mode = self.plant.apply(command, self.period)
+            self.mode = self.plant.apply(command, self.period, 0)
         else:
             if self.mode not in (PlantMode.WAITING, PlantMode.HOLD):
                 self.plant.trip(self.mode)
@@ -424,6 +424,42 @@ def test_the_arm_reports_the_torque_its_motors_apply(value) -> None:
         np.testing.assert_array_equal(served.state().effort, expected)
         np.testing.assert_array_equal(served.plant.sim.data.ctrl[:6], expected)
     assert served.plant.status()["clamped_torque_commands"] == 5
+
+
+def test_a_late_servo_reference_is_carried_along_its_velocity() -> None:
+    """A joint ramp q(t) = q₀ + v t as end-of-period servo targets, 500 Hz, with runs of 1–4 late ticks (the newest
+    earlier reference re-applied, the server saying how late): carried along its velocity, the target stays on the
+    ramp, so the joints do (to 1e-9 rad, as without late ticks). Re-applied as it is, the arm would stop and fall
+    behind by up to 4 v h (2.4 mrad)."""
+    from platforms.arm.model import HOME
+
+    plant, period, v = ARM.build(), ARM.period, np.full(6, 0.3)
+    late, last, late_ticks = 0, None, 0
+    for k in range(500):
+        if k % 10 >= 10 - (k // 10) % 5 and last is not None:  # the last 1–4 ticks of some tens are late
+            late += 1
+            late_ticks += 1
+        else:
+            late, last = 0, wire.decode(wire.encode_servo_command(CONTROLLER_STREAM, k, k * period, k, HOME + v * (k + 1) * period, v, np.zeros(6)))
+        plant.apply(last, period, late)
+        if plant.time > 0.2:
+            np.testing.assert_allclose(plant.sim.data.qpos[:6], HOME + v * plant.time, rtol=0, atol=1e-9)
+    assert late_ticks == 100  # 10 runs each of 1, 2, 3 and 4 late ticks
+
+
+def test_a_carried_servo_reference_stops_at_the_joint_range() -> None:
+    """Carried past a joint's upper bound, the reference stops there, with no velocity on that joint; the others go on."""
+    from platforms.arm.model import HOME
+
+    plant = ARM.build()
+    upper = plant.sim.model.jnt_range[:6, 1]
+    start = HOME.copy()
+    start[2] = upper[2] - 0.01
+    v = np.full(6, 0.5)
+    position, velocity = plant.carried_servo_target(wire.decode(wire.encode_servo_command(CONTROLLER_STREAM, 1, 0.0, 0, start, v, np.zeros(6))), 0.1)
+    assert position[2] == upper[2] and velocity[2] == 0.0
+    np.testing.assert_allclose(np.delete(position, 2), np.delete(start + 0.05, 2), rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(np.delete(velocity, 2), 0.5)
 
 
 def _out_of_limits_cases():

@@ -19,9 +19,10 @@ import pytest
 from links.zenoh import wire
 from links.zenoh.endpoint import LinkEndpoint
 from links.zenoh.keys import RobotKeys
+from links.zenoh.sequence import ticks_after
 from links.zenoh.session import loopback_pair
 from links.zenoh.wire import PlantMode
-from sims.servers.plant_server import PlantServer, _ticks_after
+from sims.servers.plant_server import PlantServer
 from sims.tooling.ports import free_port
 
 pytestmark = [pytest.mark.network]
@@ -41,6 +42,7 @@ class RecordingPlant:
     def __init__(self) -> None:
         self.time = 0.0
         self.applied: list[float] = []  # per tick: the answered seq, or NaN for hold
+        self.late_ticks: list[float] = []  # per tick: how many periods older than the due one its state was, or NaN for hold
 
     def state_payloads(self, stream, seq, mode):
         zero = np.zeros(1)
@@ -55,8 +57,9 @@ class RecordingPlant:
     def refusal(self, command):
         return None
 
-    def apply(self, command, period):
+    def apply(self, command, period, late_ticks):
         self.applied.append(float(command.torque[0]))
+        self.late_ticks.append(float(late_ticks))
         self.time += period
         return PlantMode.TORQUE
 
@@ -65,6 +68,7 @@ class RecordingPlant:
 
     def hold(self, period) -> None:
         self.applied.append(np.nan)
+        self.late_ticks.append(np.nan)
         self.time += period
 
     def status(self) -> dict:
@@ -130,6 +134,7 @@ def _check_contract(plant: RecordingPlant, trace: dict, delay_ticks: int) -> np.
     assert np.array_equal(applied[fresh], ticks[fresh] - delay_ticks)  # on time: exactly the state k − d's answer
     late = ~fresh & ~np.isnan(applied)
     assert np.all(applied[late] < ticks[late] - delay_ticks)  # late: an earlier one, never a later one
+    assert np.array_equal(np.array(plant.late_ticks)[fresh | late], (ticks - delay_ticks - applied)[fresh | late])  # the plant is told how late
     answered = applied[~np.isnan(applied)]
     assert np.all(np.diff(answered) >= 0)  # a command overtaken by a newer one is never applied after it
     return fresh
@@ -183,9 +188,9 @@ class _FreezeWitnessPlant(RecordingPlant):
         super().__init__()
         self.frozen: list[int] = []
 
-    def apply(self, command, period):
+    def apply(self, command, period, late_ticks):
         self.frozen.append(gc.get_freeze_count())
-        return super().apply(command, period)
+        return super().apply(command, period, late_ticks)
 
     def hold(self, period) -> None:
         self.frozen.append(gc.get_freeze_count())
@@ -201,8 +206,8 @@ def test_the_server_freezes_the_collector_once_built() -> None:
 
 
 def test_seq_order_is_modulo_two_to_the_32() -> None:
-    assert _ticks_after(5, 3) == 2 and _ticks_after(3, 5) == -2
-    assert _ticks_after(2, 0xFFFFFFFE) == 4 and _ticks_after(0xFFFFFFFE, 2) == -4
+    assert ticks_after(5, 3) == 2 and ticks_after(3, 5) == -2
+    assert ticks_after(2, 0xFFFFFFFE) == 4 and ticks_after(0xFFFFFFFE, 2) == -4
 
 
 @pytest.mark.parametrize("delay_ticks", [0, 1001, 1.5, True])
@@ -221,4 +226,4 @@ def test_a_controller_refuses_a_status_without_a_valid_contract(status) -> None:
 
     with pytest.raises(ConfigurationError, match="timing contract"):
         timing_contract(status)
-    assert timing_contract({"period": 0.002, "delay_ticks": 3}) == (0.002, 0.006)
+    assert timing_contract({"period": 0.002, "delay_ticks": 3}) == (0.002, 3)
