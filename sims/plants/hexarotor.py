@@ -174,7 +174,8 @@ class HexSim:
 
     def on_floor(self) -> bool:
         """True while a landing-gear sphere touches the floor."""
-        return any(self._floor in (c.geom1, c.geom2) for c in self.data.contact[: self.data.ncon])
+        ncon = self.data.ncon  # iterating MuJoCo's contact list ends on an IndexError, 90 µs in flight (none to walk)
+        return ncon > 0 and bool(np.any(self.data.contact.geom[:ncon] == self._floor))
 
     def tip_pose(self) -> pin.SE3:
         return pin.SE3(self.data.site_xmat[self._tip_site].reshape(3, 3).copy(), self.data.site_xpos[self._tip_site].copy())

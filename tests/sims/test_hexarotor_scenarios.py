@@ -151,3 +151,21 @@ def test_contact_losses_counts_drops_to_zero() -> None:
 
     assert contact_losses(np.array((0.0, 1.0, 2.0, 0.0, 0.0, 3.0, 0.0))) == 2
     assert contact_losses(np.array((1.0, 2.0, 3.0))) == 0
+
+
+def test_on_floor_is_the_landing_gear_on_the_floor_only() -> None:
+    """At rest on the ground: on the floor. Lifted 1 m: not (no contact at all). Lifted with the probe tip pushed 5 mm
+    into the wall: a contact, but not the floor's."""
+    import mujoco
+
+    from sims.plants.hexarotor import vehicle_on_ground
+
+    sim = vehicle_on_ground("wall")
+    mujoco.mj_step(sim.model, sim.data)
+    assert sim.data.ncon > 0 and sim.on_floor()
+    sim.data.qpos[2] += 1.0
+    mujoco.mj_forward(sim.model, sim.data)
+    assert sim.data.ncon == 0 and not sim.on_floor()
+    sim.data.qpos[0] += 2.005 - sim.tip_pose().translation[0]  # the wall's face is at x = 2 m
+    mujoco.mj_forward(sim.model, sim.data)
+    assert sim.data.ncon > 0 and not sim.on_floor()
