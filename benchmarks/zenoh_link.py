@@ -368,20 +368,23 @@ def admittance_ratios() -> dict[str, float]:
     return {name: metrics[name]["value"] for name in names}
 
 
-def networked_admittance_ratio(rate: float, delay_ticks: int = 1, duration: float = 8.0) -> dict[str, float]:
-    """arm-admittance over Zenoh at ``rate`` under a contract of ``delay_ticks`` periods, against the in-process
-    run at the same rate under the same contract: the rmse ratio, late and held ticks, commands lost."""
+def networked_admittance_ratio(rate: float, delay_ticks: int = 1, duration: float = 8.0, controller_stalls=None) -> dict[str, float]:
+    """arm-admittance over Zenoh at ``rate`` under a contract of ``delay_ticks`` periods (the controller stopped as
+    ``controller_stalls``, a :class:`~sims.tooling.processes.Stalls`, says), against the in-process run at the same
+    rate under the same contract: the rmse ratio, late and held ticks, commands lost, the stalls and the longest."""
     from sims.rigs.hand_guiding import guide
     from sims.rigs.networked_guidance import networked_admittance, tracking_figures
 
-    run = networked_admittance(duration, rate=rate, delay_ticks=delay_ticks)
-    plant = run["plant"]
+    run = networked_admittance(duration, rate=rate, delay_ticks=delay_ticks, controller_stalls=controller_stalls)
+    plant, stalls = run["plant"], run["controller_stalls"]
     in_process = guide(duration, period=1.0 / rate, delay_ticks=delay_ticks).figures()
     return {
         "rmse_ratio_vs_inprocess": tracking_figures(run["trace"]).tracking_rmse_m / in_process.tracking_rmse_m,
         "late_per_1e4": 1e4 * plant["late_commands"] / plant["tick"],
         "held_ticks": plant["held_ticks"],
         "commands_lost": plant["commands"]["lost"],
+        "controller_stalls": len(stalls),
+        "controller_stall_ms_max": 1e3 * max(stalls, default=0.0),
     }
 
 
@@ -410,6 +413,10 @@ def main() -> None:
     parser.add_argument(
         "--wakeup-latency", type=int, default=None, metavar="US",
         help="hold Linux's PM QoS bound on the CPUs' wake-up from idle for the whole run (links.realtime.request_wakeup_latency; 0: idle CPUs poll); default: the host's idle states",
+    )  # fmt: skip
+    parser.add_argument(
+        "--stall-ms", type=float, default=None, metavar="MS",
+        help="also run the admittance, quiet, under each contract with the controller stopped (SIGSTOP) for MS ms every 0.25 s",
     )  # fmt: skip
     parser.add_argument(
         "--contract-ms", type=float, default=None, metavar="MS",
@@ -463,6 +470,31 @@ def main() -> None:
                     ratios = {**ratios, "rmse_ratio_vs_inprocess_1khz": ratios_1khz["rmse_ratio_vs_inprocess"], "commands_lost": ratios["commands_lost"] + ratios_1khz["commands_lost"]}
                     rows.append((condition, contract, stress, loops, ratios))
     print(done_when_table(rows))
+    if args.stall_ms is not None:
+        print(stalled_controller_table(contracts, args.stall_ms))
+
+
+def stalled_controller_table(contracts: list[dict[float, int]], stall_ms: float) -> str:
+    """arm-admittance over Zenoh, quiet, with the controller stopped ``stall_ms`` every 0.25 s from 3 s on (a
+    host that takes its CPU away), under each contract at both rates: late and held, lost, the rmse ratio (≤ 1.10)."""
+    from sims.tooling.processes import Stalls
+
+    stalls = Stalls(0.25, 1e-3 * stall_ms, 3.0)
+    os.environ["INTERACT_SCHED_FIFO"] = "50"
+    lines = [
+        f"arm-admittance with the controller stopped {stall_ms:g} ms every 0.25 s:",
+        "| contract, d at 500 Hz / 1 kHz | stalls (longest ms), 500 Hz / 1 kHz | late per 10⁴ | held | lost | admittance rmse ratio, 500 Hz / 1 kHz |",
+        "|---|---|---|---|---|---|",
+    ]
+    for delays in contracts:
+        runs = [networked_admittance_ratio(rate, delays[rate], controller_stalls=stalls) for rate in (500.0, 1000.0)]
+        print(f"  d = {delays[500.0]} / {delays[1000.0]}: " + json.dumps(runs), flush=True)
+        ratios = [run["rmse_ratio_vs_inprocess"] for run in runs]
+        stall_cells = " / ".join(f"{run['controller_stalls']} ({run['controller_stall_ms_max']:.1f})" for run in runs)
+        late, held = " / ".join(f"{run['late_per_1e4']:.0f}" for run in runs), " / ".join(str(run["held_ticks"]) for run in runs)
+        lost = sum(run["commands_lost"] for run in runs)
+        lines.append(f"| {delays[500.0]} / {delays[1000.0]} | {stall_cells} | {late} | {held} | {lost} | {' / '.join(f'{ratio:.3f}' for ratio in ratios)} {'✓' if max(ratios) <= 1.10 else '✗'} |")
+    return "\n".join(lines)
 
 
 def holds_note(*loops: dict) -> str:

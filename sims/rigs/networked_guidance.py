@@ -17,15 +17,18 @@ from platforms.arm.model import HOME
 from sims.plants.arm import ArmSim, build_arm_model
 from sims.rigs.hand_guiding import AdmittanceGuidance, admittance_figures
 from sims.tooling.ports import free_port
-from sims.tooling.processes import child_process, interact_command, last_json_line, read
+from sims.tooling.processes import Stalls, child_process, interact_command, last_json_line, read, stalled
 
 ZENOH_RATE = 500.0  # [Hz]
 
 
-def networked_admittance(duration: float = 8.0, progress=None, *, rate: float = ZENOH_RATE, delay_ticks: int = 1, scheduling: tuple[str, ...] = ()) -> dict:
+def networked_admittance(
+    duration: float = 8.0, progress=None, *, rate: float = ZENOH_RATE, delay_ticks: int = 1, scheduling: tuple[str, ...] = (), controller_stalls: Stalls | None = None
+) -> dict:
     """Run plant and controller as two processes at ``rate`` [Hz] under a contract of ``delay_ticks`` periods
-    (both with the options ``scheduling``, e.g. ``("--sched-fifo", "0")`` for ordinary scheduling); the plant's
-    trace and both summaries."""
+    (both with the options ``scheduling``, e.g. ``("--sched-fifo", "0")`` for ordinary scheduling), the
+    controller stopped as ``controller_stalls`` says (None: never); the plant's trace, both summaries and
+    the stalls' lengths [s]."""
     endpoint = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
     wall_limit = 4 * duration + 30.0
     with tempfile.TemporaryDirectory() as folder:
@@ -33,7 +36,7 @@ def networked_admittance(duration: float = 8.0, progress=None, *, rate: float = 
         server_arguments = ["arm-server", *scheduling, "--listen", endpoint, "--rate", str(rate), "--delay-ticks", str(delay_ticks), "--hand", "guide", "--duration", str(duration)]
         server_arguments += ["--wait-for-controller", "30", "--max-wall-time", str(wall_limit), "--trace", str(trace_path)]
         controller_arguments = ["controller", *scheduling, "--connect", endpoint, "--law", "admittance", "--max-wall-time", str(wall_limit + 30)]
-        with child_process(interact_command(*server_arguments)) as server, child_process(interact_command(*controller_arguments)) as controller:
+        with child_process(interact_command(*server_arguments)) as server, child_process(interact_command(*controller_arguments)) as controller, stalled(controller, controller_stalls) as stall_lengths:
             started = time.monotonic()
             while server.poll() is None and time.monotonic() - started < wall_limit + 30:
                 if progress is not None:
@@ -46,7 +49,7 @@ def networked_admittance(duration: float = 8.0, progress=None, *, rate: float = 
             plant = last_json_line(read(server.out))
             remote = last_json_line(read(controller.out))
         trace = dict(np.load(trace_path))
-    return {"plant": plant, "controller": remote, "trace": trace}
+    return {"plant": plant, "controller": remote, "trace": trace, "controller_stalls": stall_lengths}
 
 
 def tracking_figures(trace: dict) -> AdmittanceGuidance:

@@ -5,10 +5,14 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
+import threading
+import time
 from collections.abc import Iterator
+from dataclasses import dataclass
 
 
 def interact_command(*arguments: str) -> list[str]:
@@ -55,6 +59,55 @@ def cpu_stress(processes: int) -> Iterator[None]:
         for child in children:
             child.kill()
             child.wait()
+
+
+@dataclass(frozen=True)
+class Stalls:
+    """A process stopped for ``length`` seconds every ``every`` seconds, from ``start_after`` seconds on
+    (what a host that deschedules it does: a hypervisor taking its virtual CPU away)."""
+
+    every: float
+    length: float
+    start_after: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (0.0 < self.length < self.every <= 60.0 and 0.0 <= self.start_after <= 600.0):
+            raise ValueError(f"stalls need 0 < length < every <= 60 s and 0 <= start_after <= 600 s, got {self}")
+
+
+@contextlib.contextmanager
+def stalled(process: subprocess.Popen, stalls: Stalls | None) -> Iterator[list[float]]:
+    """Stop ``process`` (SIGSTOP) and continue it (SIGCONT) as ``stalls`` says while the block runs; the
+    list it yields holds each stall's length as it was [s]. The process is always continued on exit."""
+    lengths: list[float] = []
+    if stalls is None:
+        yield lengths
+        return
+    done = threading.Event()
+
+    def stall() -> None:
+        if done.wait(stalls.start_after):
+            return
+        while process.poll() is None:
+            stopped = time.perf_counter()
+            os.kill(process.pid, signal.SIGSTOP)
+            try:
+                done.wait(stalls.length)
+            finally:
+                os.kill(process.pid, signal.SIGCONT)
+            lengths.append(time.perf_counter() - stopped)
+            if done.wait(stalls.every - stalls.length):
+                return
+
+    thread = threading.Thread(target=stall, daemon=True)
+    thread.start()
+    try:
+        yield lengths
+    finally:
+        done.set()
+        thread.join(5.0)
+        if process.poll() is None:
+            os.kill(process.pid, signal.SIGCONT)
 
 
 def stop(process: subprocess.Popen) -> None:

@@ -1,5 +1,5 @@
 """``interact vehicle --sched-fifo/--cpus`` (issue 20, the MAVLink bullet) and the benchmarks' busy host
-(:func:`sims.tooling.processes.cpu_stress`)."""
+(:func:`sims.tooling.processes.cpu_stress`) and stalled processes (:func:`sims.tooling.processes.stalled`)."""
 
 from __future__ import annotations
 
@@ -197,3 +197,27 @@ def test_a_held_zero_wakeup_latency_makes_idle_cpus_poll_until_its_process_ends(
     time.sleep(0.3)
     after = _poll_state_usage() - before
     assert during > 50 and during > 10 * max(after, 1), (during, after)
+
+
+def _process_state(pid: int) -> str:
+    """The one-letter state /proc gives a process (T: stopped)."""
+    with open(f"/proc/{pid}/stat") as stat:
+        return stat.read().rsplit(")", 1)[1].split()[0]
+
+
+@linux_only
+def test_a_stalled_process_is_stopped_for_each_stall_and_continued_after() -> None:
+    """Stalls of 30 ms every 0.1 s: stopped (state T) inside a stall, each stall at least its length, and the process
+    running again after the block; a stall as long as its interval is refused."""
+    from sims.tooling.processes import Stalls, child_process, stalled
+
+    with pytest.raises(ValueError, match="length < every"):
+        Stalls(0.1, 0.1)
+    with child_process([sys.executable, "-c", "import time\nwhile True: time.sleep(0.001)"]) as child:
+        with stalled(child, Stalls(0.1, 0.03)) as lengths:
+            time.sleep(0.01)
+            assert _process_state(child.pid) == "T"
+            time.sleep(0.33)
+        assert len(lengths) >= 3 and min(lengths) >= 0.03, lengths
+        time.sleep(0.01)
+        assert _process_state(child.pid) != "T"

@@ -67,6 +67,27 @@ def test_arm_zenoh_admittance_matches_in_process(tmp_path) -> None:
         assert np.linalg.norm(drawn[t] - reported[t]["Scalars:scalars"]) <= 1.5e-3 * speed + 1e-6, t  # + float32 storage
 
 
+def test_a_stalled_controller_costs_the_admittance_little_under_a_longer_contract() -> None:
+    """The controller stopped (SIGSTOP) for 15 ms every 0.25 s, as a hypervisor that takes its CPU away: at 500 Hz
+    under a 4 ms contract (d = 2) each stall leaves several ticks late, and the arm-server carries the servo
+    reference along its velocity over them, so the tracking stays within 10 % of the in-process run under the same
+    contract (measured: 1.004 over 8 s; re-applying the late reference as it is gave 1.38). No hold (the servo's
+    deadline is 100 ms), nothing lost; queued states answered while still due."""
+    from sims.rigs.hand_guiding import guide
+    from sims.rigs.networked_guidance import networked_admittance, tracking_figures
+    from sims.tooling.processes import Stalls
+
+    duration, rate, delay_ticks = 8.0, 500.0, 2  # the figures need the whole hand-guiding profile
+    run = networked_admittance(duration, rate=rate, delay_ticks=delay_ticks, controller_stalls=Stalls(0.25, 0.015, 2.5))
+    plant, stalls = run["plant"], run["controller_stalls"]
+    in_process = guide(duration, period=1.0 / rate, delay_ticks=delay_ticks).figures()
+    ratio = tracking_figures(run["trace"]).tracking_rmse_m / in_process.tracking_rmse_m
+    assert len(stalls) >= 8 and min(stalls) >= 0.015, stalls
+    assert plant["late_commands"] >= 3 * len(stalls), plant  # the stalls were felt: the plant carried late references
+    assert plant["held_ticks"] == 0 and plant["commands"]["lost"] == 0, plant
+    assert ratio <= 1.10, (ratio, plant["late_commands"])
+
+
 def test_controller_killed_holds_within_deadline_and_restart_is_bumpless(cdr_reader, tmp_path) -> None:
     endpoint = f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}"
     trace_path = tmp_path / "trace.npz"
@@ -156,8 +177,6 @@ def test_controller_without_a_plant_says_so_and_exits() -> None:
 def test_sigterm_ends_a_server_cleanly_even_where_sigint_is_ignored(tmp_path) -> None:
     """A server started as a script's background job inherits SIGINT ignored; SIGTERM (``kill``, systemd's stop)
     still ends it through its clean path: exit 0, its trace written."""
-    import subprocess
-
     trace = tmp_path / "trace.npz"
     command = interact_command("arm-server", "--listen", f"tcp/127.0.0.1:{free_port(socket.SOCK_STREAM)}", "--max-wall-time", "120", "--trace", str(trace))
     with child_process(["sh", "-c", 'trap "" INT; exec "$@"', "sh", *command]) as server:
