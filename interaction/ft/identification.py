@@ -161,6 +161,11 @@ def physically_consistent(inertial_vector: object, *, margin: float) -> np.ndarr
 class RecursiveInertialIdentification:
     """(b): RLS of θ = (π, b) ∈ R¹⁶ with forgetting, one update per sample of free motion.
 
+    The covariance is kept within the trace it was (re)opened with, tr P ≤ 16 p₀ (scaled back onto it when
+    the forgetting grows it past): without excitation (an arm at rest) forgetting alone multiplies P by 1/λ in
+    every direction the samples do not excite, without bound (covariance windup; at λ = 0.999 P had lost its
+    positive definiteness after 2·10⁴ samples of one repeated reading, and the next update raised).
+
     Args:
         forgetting: λ ∈ (0, 1].
         initial_covariance: P₀ = p₀ I (large: little trust in the initial guess).
@@ -184,8 +189,9 @@ class RecursiveInertialIdentification:
         self.restart(initial_covariance)
 
     def restart(self, covariance: float) -> None:
-        """Re-open P = covariance · I, keeping θ̂ (after a detected payload change)."""
+        """Re-open P = covariance · I, keeping θ̂ (after a detected payload change); tr P is kept within 16 · covariance from now on."""
         self.covariance[:] = covariance * np.eye(16)
+        self._trace_bound = 16.0 * covariance
 
     @property
     def inertial_vector(self) -> np.ndarray:
@@ -222,6 +228,9 @@ class RecursiveInertialIdentification:
         P *= 1.0 / self.forgetting
         P += P.T  # keep P symmetric against round-off
         P *= 0.5
+        trace = np.trace(P)
+        if trace > self._trace_bound:  # forgetting without excitation: bounded, not wound up
+            P *= self._trace_bound / trace
         return innovation
 
 

@@ -97,6 +97,24 @@ def test_rls_with_forgetting_reidentifies_a_picked_up_payload(rng) -> None:
     np.testing.assert_allclose(rls.bias_sensor, BIAS, atol=1e-9)
 
 
+def test_rls_at_rest_does_not_wind_up_and_still_identifies_when_the_motion_comes() -> None:
+    """5000 samples of one resting pose (λ = 0.99: forgetting, no excitation) never raise, and P stays symmetric
+    positive definite within its opening trace (16 p₀); the free motion after them identifies π and b no slower than
+    an RLS opened fresh on the same motion. Without the bound P lost its definiteness after 2707 such samples and
+    the next update raised (after 2·10⁴ at λ = 0.999)."""
+    truth = np.r_[BODY.toDynamicParameters(), BIAS]
+    twist, accel, gravity = np.zeros(6), np.zeros(6), np.array((0.0, 0.0, -G))
+    resting = payload_regressor(twist, accel, gravity) @ truth[:10] + BIAS
+    rested, fresh = (RecursiveInertialIdentification(forgetting=0.99, initial_covariance=1e3) for _ in range(2))
+    for _ in range(5000):
+        rested.update(resting, twist, accel, gravity)
+    assert np.linalg.eigvalsh(rested.covariance)[0] > 0 and np.trace(rested.covariance) <= 16e3 * (1 + 1e-12)
+    for twist, accel, gravity in _excitation(np.random.default_rng(0), 2000):
+        for rls in (rested, fresh):
+            rls.update(payload_regressor(twist, accel, gravity) @ truth[:10] + BIAS, twist, accel, gravity)
+    assert np.max(np.abs(rested.theta - truth)) <= min(1e-9, np.max(np.abs(fresh.theta - truth)))
+
+
 def test_change_detector_stays_quiet_on_noise_and_fires_on_a_new_payload(rng) -> None:
     """Residual = white noise of σ: no alarm in 20 000 samples (α = 1e-9); +0.2 kg: alarm within one window."""
     sigma = np.array((0.06, 0.06, 0.06, 0.0015, 0.0015, 0.0015))  # [N, N·m]
