@@ -45,6 +45,7 @@ def _equilibrium_force(point_plant, mass: float, case: Case, duration: float = 3
     return -plant.force_ext_world
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=lambda case: case.name)
 def test_equilibrium_force_matches_seed_001(point_plant, point_mass, case) -> None:
     """h_e = (I + K K_P⁻¹)⁻¹ K dx_rd within 0.5 %, under gravity with gravity compensation."""

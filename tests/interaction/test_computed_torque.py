@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from interaction import ComputedTorque, JointDynamics, JointReference, JointState, MotionGains
 
@@ -54,6 +55,7 @@ def test_exact_model_gives_the_designed_error_dynamics() -> None:
     assert np.max(np.abs(errors - expected)) < 0.01 * np.max(np.abs(e0))
 
 
+@pytest.mark.slow
 def test_mass_error_leaves_the_bias_seed_003_predicts() -> None:
     """10 % light model masses: at rest M̂ K_p e = g − ĝ (seed 003: ΔV drives q̈), so the steady
     error solves e = (M̂(q) K_p)⁻¹ (g(q) − ĝ(q)) at q = q_d − e (fixed point, computed here)."""

@@ -98,6 +98,7 @@ def _paper_costs(sign: float) -> list[float]:
     return costs
 
 
+@pytest.mark.slow
 def test_seed_004_simulation_learns_and_the_flipped_update_does_not() -> None:
     """§4.3.1 (M_e = 0, C_e = 1, G_e = 10, 30 iterations, α = 2): eq. (19) lowers the cost at every
     iteration, to below half (the paper: about a fifth); the same update with its sign flipped

@@ -50,6 +50,7 @@ LIMITS = WRENCH_LIMITS
 GAINS6 = ImpedanceGains.critically_damped(np.r_[np.full(3, 300.0), np.full(3, 20.0)], np.r_[np.full(3, 2.0), np.full(3, 0.05)], 1.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", LAW_CASES, ids=lambda case: case.name)
 def test_every_law_is_finite_limited_and_flags_bad_input(case) -> None:
     """Any run of wild ticks: each command finite and within its limits, every bad input flagged, no exception."""

@@ -106,6 +106,7 @@ def test_coriolis_matrices_make_the_inertia_rates_skew(arm, rng) -> None:
             assert np.abs(skew + skew.T).max() < 1e-6 * max(1.0, np.abs(rate).max())
 
 
+@pytest.mark.slow
 def test_null_space_basis_is_continuous_along_a_motion(arm) -> None:
     """Along a smooth joint trajectory, Z(t + δ) − Z(t) = Ż δ + O(δ²) at every step (no jumps, no
     sign or basis flips), with Ż from :meth:`NullSpaceBasis.rate`."""

@@ -145,6 +145,7 @@ def test_law_is_left_invariant(body_gains, rigid_body) -> None:
     assert worst < 1e-9
 
 
+@pytest.mark.slow
 def test_converges_from_170_degrees(body_plant, rigid_body) -> None:
     """From a 170° rotation error the geodesic impedance returns to Σ_d (< 0.05°)."""
     axis = np.array((1.0, -2.0, 0.5)) / np.linalg.norm((1.0, -2.0, 0.5))
@@ -183,6 +184,7 @@ def test_euler_law_at_the_singularity_holds_a_finite_command(body_gains, rigid_b
     assert law.diagnostics.nonfinite_results == 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("name", "wrench", "axis"), [("translation", np.array((1.0, 0, 0, 0, 0, 0)), 0), ("rotation", np.array((0, 0, 0, 0, 0, 0.02)), 5)])
 def test_six_d_step_response_matches_the_desired_impedance(body_plant, rigid_body, body_gains, name, wrench, axis) -> None:
     """On the rigid body (tool off the CoM, gravity on) the 6-D law renders 𝔐, 𝔅, 𝔎 within 1 %."""

@@ -147,6 +147,7 @@ def test_corrupted_packets_are_dropped_and_counted() -> None:
         vehicle.close()
 
 
+@pytest.mark.slow
 @pytest.mark.network
 def test_udpin_serves_a_bounded_set_of_peers_and_forgets_the_silent() -> None:
     """With one place, a second address is dropped and counted (and gets no telemetry) until the

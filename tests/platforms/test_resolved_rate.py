@@ -39,6 +39,7 @@ def test_absurd_servo_limits_are_refused(limits) -> None:
         ResolvedRate(ArmModel.load(), HOME, period=2e-3, speed_limit=limits[0], accel_limit=limits[1])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("delay_ticks", [0, 2])
 def test_hand_guiding_through_the_wrist_alignment_stays_within_the_servo_limits(monkeypatch, delay_ticks: int) -> None:
     """arm-admittance's first 2 s at 500 Hz: the damped inverse asks for more than the limits (4.4 rad/s,
