@@ -249,8 +249,12 @@ def source_port_flood(port: int, count: int) -> Iterator[None]:
 
 def real_time_factor(client: OffboardClient, duration: float) -> tuple[float, list[float]]:
     """Vehicle time (ODOMETRY) over wall time while listening for ``duration`` s, and the wall times
-    of the HEARTBEATs heard meanwhile (the client's own heartbeats keep it a peer)."""
+    of the HEARTBEATs heard meanwhile (the client's own heartbeats keep it a peer); timed from the first
+    ODOMETRY heard (a client connects on the vehicle's first heartbeat, before its state flows)."""
     client.poll(0.1)
+    started = time.monotonic()
+    while not math.isfinite(client.telemetry.time) and time.monotonic() - started < 5.0:
+        client.poll(0.05)
     wall0, sim0, beats = time.monotonic(), client.telemetry.time, []
     while time.monotonic() - wall0 < duration:
         client.poll(0.05)

@@ -55,6 +55,7 @@ This module binds the parts (see :mod:`sims.vehicle`) to the endpoint and the Mu
 
 from __future__ import annotations
 
+import collections
 import math
 import time
 from dataclasses import dataclass
@@ -64,7 +65,7 @@ import numpy as np
 from interaction.errors import ConfigurationError
 from interaction.spatial import cross3, yaw_of
 from links.mavlink import px4
-from links.mavlink.endpoint import DEFAULT_PEERS, MavlinkEndpoint, PeerPolicy, mavlink
+from links.mavlink.endpoint import DEFAULT_PEERS, MavlinkEndpoint, PeerPolicy, mavlink, peer_of
 from links.mavlink.param_encoding import value_to_wire, wire_to_value
 from platforms.hexarotor import Allocator, HexarotorModel
 from platforms.hexarotor.flight_controller import FlightController, FlightSetpoint
@@ -240,6 +241,7 @@ class StandInVehicle:
         }
         self._gcs_heard = -math.inf
         """When a MAV_TYPE_GCS heartbeat last arrived (monotonic wall clock [s])."""
+        self._greeted: collections.deque = collections.deque(maxlen=16)  # the peers' addresses whose first heartbeat was answered at once
         self._scene_every = decimation(1.0 / HEX_PERIOD)
         self.scene_recording = SceneRecording.of(recorder, self.sim.model, robot="airframe", rate_hz=1.0 / (HEX_PERIOD * self._scene_every))
         self._physics_ticks = 0
@@ -342,8 +344,15 @@ class StandInVehicle:
         return True
 
     def _heartbeat(self, m) -> bool:
+        """A client's heartbeat; the first from a peer's address is answered with ours at once, not at the
+        next whole second of the 1 Hz stream, so a client connecting waits for no timer (once per address:
+        the endpoint admits a few peers, so no stream of heartbeats can make the vehicle send more)."""
         if m.type == mavlink.MAV_TYPE_GCS:
             self._gcs_heard = time.monotonic()
+        address = peer_of(m)
+        if address not in self._greeted:
+            self._greeted.append(address)
+            self.telemetry.send_once(mavlink.MAVLINK_MSG_ID_HEARTBEAT)
         return False
 
     def _command(self, m) -> bool:

@@ -98,3 +98,28 @@ def test_next_state_returns_with_its_instant_and_leaves_the_slower_streams_unrea
     finally:
         client.close()
         vehicle.close()
+
+
+def test_a_new_sources_first_heartbeat_is_answered_at_once() -> None:
+    """A client's first HEARTBEAT is answered with the vehicle's own at once (a connecting client waits for no
+    1 Hz timer); its next one is not, nor is anyone's answer repeated: the stream stays at 1 Hz."""
+    port = free_port()
+    vehicle = StandInVehicle(f"udpin:127.0.0.1:{port}", lockstep=True, scene="open")
+    peer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    peer.bind(("127.0.0.1", 0))
+    peer.settimeout(0.2)
+    sender = mavlink.MAVLink(None, srcSystem=254, srcComponent=191)
+    try:
+        for answered in (True, False):
+            peer.sendto(sender.heartbeat_encode(mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0).pack(sender), ("127.0.0.1", port))
+            message = vehicle.link.receive(2.0)
+            assert message is not None and message.get_type() == "HEARTBEAT"
+            vehicle.handle(message)
+            try:
+                replies = mavlink.MAVLink(None).parse_buffer(peer.recv(65536)) or []
+            except TimeoutError:
+                replies = []
+            assert [reply.get_type() for reply in replies] == (["HEARTBEAT"] if answered else []), replies
+    finally:
+        peer.close()
+        vehicle.close()
