@@ -70,22 +70,24 @@ def test_arm_zenoh_admittance_matches_in_process(tmp_path) -> None:
 def test_a_stalled_controller_costs_the_admittance_little_under_a_longer_contract() -> None:
     """The controller stopped (SIGSTOP) for 15 ms every 0.25 s, as a hypervisor that takes its CPU away: at 500 Hz
     under a 4 ms contract (d = 2) each stall leaves several ticks late, and the arm-server carries the servo
-    reference along its velocity over them, so the tracking stays within 10 % of the in-process run under the same
-    contract (measured: 1.004 over 8 s; re-applying the late reference as it is gave 1.38). No hold (the servo's
-    deadline is 100 ms), nothing lost; queued states answered while still due."""
+    reference along its velocity over them, so over the first 5 s of hand guiding the tool stays on the in-process
+    run's path under the same contract, tick by tick: 0.036 mm rms measured (0.29 mm at most); re-applying the late
+    reference as it is gave 0.72 mm rms (4.7 mm at most) and fails. No hold (the servo's deadline is 100 ms),
+    nothing lost. (Over the whole 8 s profile, `benchmarks/zenoh_link.py --stall-ms 15` gives the rmse ratio.)"""
     from sims.rigs.hand_guiding import guide
-    from sims.rigs.networked_guidance import networked_admittance, tracking_figures
+    from sims.rigs.networked_guidance import networked_admittance
     from sims.tooling.processes import Stalls
 
-    duration, rate, delay_ticks = 8.0, 500.0, 2  # the figures need the whole hand-guiding profile
+    duration, rate, delay_ticks = 5.0, 500.0, 2
     run = networked_admittance(duration, rate=rate, delay_ticks=delay_ticks, controller_stalls=Stalls(0.25, 0.015, 2.5))
-    plant, stalls = run["plant"], run["controller_stalls"]
-    in_process = guide(duration, period=1.0 / rate, delay_ticks=delay_ticks).figures()
-    ratio = tracking_figures(run["trace"]).tracking_rmse_m / in_process.tracking_rmse_m
-    assert len(stalls) >= 8 and min(stalls) >= 0.015, stalls
+    plant, stalls, trace = run["plant"], run["controller_stalls"], run["trace"]
+    in_process = guide(duration, period=1.0 / rate, delay_ticks=delay_ticks)
+    ticks = min(len(trace["time"]), len(in_process.times))
+    deviation = np.linalg.norm(trace["tool_position"][:ticks] - in_process.tool_positions[:ticks], axis=1)
+    assert ticks >= 0.99 * duration * rate and len(stalls) >= 8 and min(stalls) >= 0.015, (ticks, stalls)
     assert plant["late_commands"] >= 3 * len(stalls), plant  # the stalls were felt: the plant carried late references
     assert plant["held_ticks"] == 0 and plant["commands"]["lost"] == 0, plant
-    assert ratio <= 1.10, (ratio, plant["late_commands"])
+    assert np.sqrt(np.mean(deviation**2)) <= 0.15e-3, (np.sqrt(np.mean(deviation**2)), deviation.max())
 
 
 def test_controller_killed_holds_within_deadline_and_restart_is_bumpless(cdr_reader, tmp_path) -> None:
