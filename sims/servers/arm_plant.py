@@ -150,8 +150,9 @@ class ArmPlant:
     def carried_servo_target(self, command: ServoCommandMessage, ahead: float) -> tuple[np.ndarray, np.ndarray]:
         """A late servo reference carried ``ahead`` seconds past its own instant at its velocity (q_e + q̇_e·ahead,
         q̇_e; q̈ = 0: within the speed limit it was checked against), stopped at the joint range."""
-        position = np.clip(command.position + ahead * command.velocity, self._joint_lower, self._joint_upper)
-        return position, np.where(position == command.position + ahead * command.velocity, command.velocity, 0.0)
+        carried = command.position + ahead * command.velocity
+        position = np.clip(carried, self._joint_lower, self._joint_upper)
+        return position, np.where(position == carried, command.velocity, 0.0)
 
     def apply(self, command: wire.Message, period: float, late_ticks: int) -> PlantMode:
         if isinstance(command, TorqueCommandMessage):

@@ -88,13 +88,13 @@ def stalled(process: subprocess.Popen, stalls: Stalls | None) -> Iterator[list[f
     def stall() -> None:
         if done.wait(stalls.start_after):
             return
-        while process.poll() is None:
+        while process.poll() is None:  # send_signal does nothing to a process already reaped (its pid may be another's)
             stopped = time.perf_counter()
-            os.kill(process.pid, signal.SIGSTOP)
+            process.send_signal(signal.SIGSTOP)
             try:
                 done.wait(stalls.length)
             finally:
-                os.kill(process.pid, signal.SIGCONT)
+                process.send_signal(signal.SIGCONT)
             lengths.append(time.perf_counter() - stopped)
             if done.wait(stalls.every - stalls.length):
                 return
@@ -106,8 +106,7 @@ def stalled(process: subprocess.Popen, stalls: Stalls | None) -> Iterator[list[f
     finally:
         done.set()
         thread.join(5.0)
-        if process.poll() is None:
-            os.kill(process.pid, signal.SIGCONT)
+        process.send_signal(signal.SIGCONT)
 
 
 def stop(process: subprocess.Popen) -> None:
